@@ -1,0 +1,343 @@
+"""Case files: TOML loaded into frozen pydantic models with typed, bounded, documented fields.
+
+Everything in a case is data; nothing is ever evaluated. Quantities are non-dimensional
+(rho0 = 1); lengths in units of the reference length, velocities of the reference velocity.
+Derived quantities (nu, h, c0, dt, step count) are properties computed once here, so that the
+solver, ``sphdfib check`` and the resolved ``case.toml`` of a run all agree.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+Vector = tuple[float, float]
+Positive = Annotated[float, Field(gt=0)]
+
+
+class CaseError(ValueError):
+    """A case file that cannot be loaded or built; the message names the field."""
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+
+
+class CaseInfo(_Model):
+    name: str = Field("case", min_length=1, max_length=80, pattern=r"^[A-Za-z0-9_.\-]+$",
+                      description="short name of the case, used in file names and plot titles")
+    description: str = Field("", max_length=2000, description="free text")
+    reference: Literal["none", "poiseuille", "couette", "taylor_green", "hydrostatic", "ghia1982"] = Field(
+        "none", description="analytic solution or data set that `sphdfib post` compares against")
+
+
+class Wall(_Model):
+    velocity: Vector = Field((0.0, 0.0), description="wall (or lid) velocity; must be tangential")
+
+
+class Walls(_Model):
+    bottom: Wall | None = None
+    top: Wall | None = None
+    left: Wall | None = None
+    right: Wall | None = None
+
+    def present(self) -> dict[str, Wall]:
+        return {k: w for k in ("bottom", "top", "left", "right") if (w := getattr(self, k)) is not None}
+
+
+class Domain(_Model):
+    length: Positive = Field(1.0, description="fluid box length in x (the periodic length if periodic_x)")
+    height: Positive = Field(1.0, description="fluid box height in y")
+    periodic_x: bool = False
+    periodic_y: bool = False
+    fill_height: Positive | None = Field(
+        None, description="water depth for a free-surface case; the box is filled completely if absent")
+
+
+class Fluid(_Model):
+    reynolds: Positive | None = Field(None, description="Re = U_ref L_ref / nu")
+    viscosity: Positive | None = Field(None, description="kinematic viscosity nu, instead of reynolds")
+    reference_velocity: Positive = Field(1.0, description="U_ref for Re and coefficients")
+    reference_length: Positive = Field(1.0, description="L_ref for Re and coefficients")
+    gravity: Vector = Field((0.0, 0.0), description="gravitational acceleration (g*, non-dimensional)")
+    body_force: Vector = Field((0.0, 0.0), description="uniform body force per unit mass")
+    initial_condition: Literal["rest", "uniform", "taylor_green"] = "rest"
+    initial_velocity: Vector = Field((0.0, 0.0), description="velocity of the 'uniform' initial condition")
+    taylor_green_amplitude: Positive = Field(1.0, description="U of the Taylor-Green vortex")
+
+    @model_validator(mode="after")
+    def _one_viscosity(self):
+        if (self.reynolds is None) == (self.viscosity is None):
+            raise ValueError("give exactly one of fluid.reynolds or fluid.viscosity")
+        return self
+
+    @property
+    def nu(self) -> float:
+        if self.viscosity is not None:
+            return self.viscosity
+        return self.reference_velocity * self.reference_length / self.reynolds
+
+
+class Numerics(_Model):
+    spacing: Positive = Field(..., description="initial particle spacing dx")
+    h_over_dx: Annotated[float, Field(ge=1.0, le=4.0)] = Field(2.0, description="smoothing length ratio h/dx")
+    sound_speed: Positive | None = Field(None, description="c0; derived from the case when absent")
+    sound_speed_factor: Annotated[float, Field(ge=1.0, le=100.0)] = Field(
+        10.0, description="c0 = factor x max expected speed (method.md section 5)")
+    max_expected_speed: Positive | None = Field(
+        None, description="largest expected flow speed; default: max of U_ref, wall speeds, sqrt(|g| depth)")
+    wall_model: Literal["adami", "forced"] = Field(
+        "adami", description="walls: Adami et al. (2012) extrapolated no-slip, or plain forced particles")
+    density_diffusion: Literal["antuono", "molteni", "fourtakas", "none"] = "antuono"
+    delta: Annotated[float, Field(ge=0.0, le=1.0)] = 0.1
+    viscous_correction: Annotated[float, Field(ge=0.0, le=1.0)] = Field(
+        1.0, description="C_corr of the renormalised truncation correction (0 = plain Morris)")
+    background_pressure: Annotated[float, Field(ge=0.0)] = 0.0
+    time_step: Positive | None = Field(None, description="fixed dt; derived from the criteria when absent")
+    adaptive_time_step: bool = Field(False, description="recompute dt every step from the measured state")
+    cfl: Annotated[float, Field(gt=0.0, le=0.5)] = 0.25
+    viscous_cfl: Annotated[float, Field(gt=0.0, le=0.25)] = 0.125
+    force_cfl: Annotated[float, Field(gt=0.0, le=0.5)] = 0.25
+
+
+class Time(_Model):
+    end: Positive = Field(..., description="end time")
+    max_steps: Annotated[int, Field(gt=0)] | None = Field(None, description="stop after this many steps")
+
+
+class Output(_Model):
+    particles_every: Annotated[float, Field(ge=0.0)] = Field(
+        0.0, description="time between particle snapshots (0: initial and final only)")
+    timeseries_every: Annotated[int, Field(ge=1)] = Field(10, description="steps between time-series rows")
+    checkpoint_every: Annotated[float, Field(ge=0.0)] = Field(0.0, description="time between checkpoints (0: final only)")
+    particle_format: Literal["vtkhdf", "vtu"] = "vtkhdf"
+    log_every: Annotated[float, Field(gt=0.0)] = Field(10.0, description="wall seconds between log lines")
+
+
+class Case(_Model):
+    case: CaseInfo = CaseInfo()
+    domain: Domain = Domain()
+    walls: Walls = Walls()
+    fluid: Fluid
+    numerics: Numerics
+    time: Time
+    output: Output = Output()
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        d, w, dx = self.domain, self.walls, self.numerics.spacing
+        if dx > min(d.length, d.height) / 4:
+            raise ValueError(
+                f"numerics.spacing = {dx:g} is too large for the domain: it must be at most a quarter "
+                f"of the smaller side ({min(d.length, d.height):g})")
+        if d.periodic_x and (w.left or w.right):
+            raise ValueError("walls.left/right cannot be combined with domain.periodic_x = true")
+        if d.periodic_y and (w.bottom or w.top):
+            raise ValueError("walls.bottom/top cannot be combined with domain.periodic_y = true")
+        for side, wall in w.present().items():
+            normal = wall.velocity[1] if side in ("bottom", "top") else wall.velocity[0]
+            if normal != 0.0:
+                raise ValueError(f"walls.{side}.velocity must be tangential to the wall (normal component 0)")
+        if d.fill_height is not None:
+            if d.fill_height > d.height:
+                raise ValueError(f"domain.fill_height = {d.fill_height:g} exceeds domain.height = {d.height:g}")
+            if d.periodic_y:
+                raise ValueError("domain.fill_height (a free surface) needs domain.periodic_y = false")
+            if w.bottom is None:
+                raise ValueError("domain.fill_height (a free surface) needs walls.bottom")
+        support = 2.0 * self.numerics.h_over_dx * dx
+        for name, on, length in (("x", d.periodic_x, d.length), ("y", d.periodic_y, d.height)):
+            if on and length < 3 * support:
+                raise ValueError(f"domain.periodic_{name}: the periodic length {length:g} must be at least "
+                                 f"3 kernel supports ({3 * support:g}); refine numerics.spacing")
+            if on and abs(length / dx - round(length / dx)) > 1e-6:
+                raise ValueError(f"domain.periodic_{name}: the periodic length must be a whole number of "
+                                 f"numerics.spacing ({length:g} / {dx:g} = {length / dx:g})")
+        if self.fluid.initial_condition == "taylor_green" and not (d.periodic_x and d.periodic_y):
+            raise ValueError("fluid.initial_condition = 'taylor_green' needs a doubly periodic domain")
+        if self.time.end / self.dt > 5e7:
+            raise ValueError(f"time.end = {self.time.end:g} needs {self.time.end / self.dt:.3g} steps (> 5e7)")
+        return self
+
+    # ---------------------------------------------------------------- derived quantities
+    @property
+    def dx(self) -> float:
+        return self.numerics.spacing
+
+    @property
+    def h(self) -> float:
+        return self.numerics.h_over_dx * self.numerics.spacing
+
+    @property
+    def nu(self) -> float:
+        return self.fluid.nu
+
+    @property
+    def water_depth(self) -> float:
+        return self.domain.fill_height if self.domain.fill_height is not None else self.domain.height
+
+    @property
+    def g_magnitude(self) -> float:
+        return math.hypot(*self.fluid.gravity)
+
+    @property
+    def expected_speed(self) -> float:
+        if self.numerics.max_expected_speed is not None:
+            return self.numerics.max_expected_speed
+        speeds = [self.fluid.reference_velocity, math.hypot(*self.fluid.initial_velocity)]
+        speeds += [math.hypot(*w.velocity) for w in self.walls.present().values()]
+        if self.fluid.initial_condition == "taylor_green":
+            speeds.append(self.fluid.taylor_green_amplitude)
+        if self.g_magnitude > 0:
+            speeds.append(math.sqrt(self.g_magnitude * self.water_depth))
+        return max(speeds)
+
+    @property
+    def c0(self) -> float:
+        if self.numerics.sound_speed is not None:
+            return self.numerics.sound_speed
+        return self.numerics.sound_speed_factor * self.expected_speed
+
+    @property
+    def uniform_acceleration(self) -> Vector:
+        g, f = self.fluid.gravity, self.fluid.body_force
+        return (g[0] + f[0], g[1] + f[1])
+
+    def stable_dt(self, max_speed: float | None = None, max_accel: float | None = None) -> float:
+        """dt = min(cfl h/(c0 + U), viscous_cfl h^2/nu, force_cfl sqrt(h/|a|)), method.md section 5."""
+        n = self.numerics
+        u = self.expected_speed if max_speed is None else max_speed
+        a = math.hypot(*self.uniform_acceleration) if max_accel is None else max_accel
+        dt = min(n.cfl * self.h / (self.c0 + u), n.viscous_cfl * self.h**2 / self.nu)
+        if a > 0:
+            dt = min(dt, n.force_cfl * math.sqrt(self.h / a))
+        return dt
+
+    @property
+    def dt(self) -> float:
+        return self.numerics.time_step if self.numerics.time_step is not None else self.stable_dt()
+
+    @property
+    def n_steps(self) -> int:
+        n = int(math.ceil(self.time.end / self.dt - 1e-9))
+        return min(n, self.time.max_steps) if self.time.max_steps else n
+
+    @property
+    def wall_layers(self) -> int:
+        """Layers of forced wall particles: enough to fill the kernel support 2h."""
+        return int(math.ceil(2.0 * self.numerics.h_over_dx - 1e-9))
+
+    # ---------------------------------------------------------------- I/O
+    def to_toml(self) -> str:
+        return dict_to_toml(self.model_dump(mode="json", exclude_none=True))
+
+
+# -------------------------------------------------------------------- loading
+def _format_error(err: dict[str, Any]) -> str:
+    loc = ".".join(str(p) for p in err["loc"] if p != "__root__") or "(case)"
+    msg = err["msg"].removeprefix("Value error, ")
+    if err["type"] == "extra_forbidden":
+        return f"{loc}: unknown key (check the spelling; allowed keys are documented in the case reference)"
+    if err["type"] == "missing":
+        return f"{loc}: required field is missing"
+    inp = err.get("input")
+    shown = "" if isinstance(inp, dict) or err["type"] == "value_error" else f" (got {inp!r})"
+    return f"{loc}: {msg}{shown}"
+
+
+def parse_case(data: dict[str, Any], source: str = "case") -> Case:
+    """Validate a dict into a Case; raise CaseError with one line per problem."""
+    try:
+        return Case.model_validate(data)
+    except ValidationError as exc:
+        lines = [f"{source}: {_format_error(e)}" for e in exc.errors()]
+        raise CaseError("\n".join(lines)) from None
+
+
+def read_toml(path: str | Path) -> dict[str, Any]:
+    path = Path(path)
+    if not path.is_file():
+        raise CaseError(f"{path}: no such case file")
+    raw = path.read_bytes()
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise CaseError(f"{path}: not UTF-8 text (byte {exc.start})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise CaseError(f"{path}: malformed TOML: {exc}") from None
+    if not data:
+        raise CaseError(f"{path}: the case file is empty")
+    return data
+
+
+def parse_override(item: str) -> tuple[list[str], Any]:
+    """``section.key=value`` with value in TOML syntax (bare words are taken as strings)."""
+    if "=" not in item:
+        raise CaseError(f"--set {item!r}: expected section.key=value")
+    key, value = item.split("=", 1)
+    parts = [p.strip() for p in key.strip().split(".")]
+    if len(parts) < 2 or not all(parts):
+        raise CaseError(f"--set {item!r}: the key must name a section and a field, e.g. numerics.spacing")
+    try:
+        parsed = tomllib.loads(f"v = {value.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        parsed = value.strip()
+    return parts, parsed
+
+
+def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
+    import copy
+
+    data = copy.deepcopy(data)
+    for item in overrides:
+        parts, value = parse_override(item)
+        node = data
+        for p in parts[:-1]:
+            nxt = node.setdefault(p, {})
+            if not isinstance(nxt, dict):
+                raise CaseError(f"--set {item!r}: {p} is not a section")
+            node = nxt
+        node[parts[-1]] = value
+    return data
+
+
+def load_case(path: str | Path, overrides: list[str] | None = None) -> Case:
+    """Read, override and validate a case file."""
+    data = apply_overrides(read_toml(path), overrides or [])
+    return parse_case(data, str(path))
+
+
+# -------------------------------------------------------------------- TOML writing
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def dict_to_toml(data: dict[str, Any], prefix: str = "") -> str:
+    """Minimal TOML writer for nested dicts of scalars and lists (round-trips with tomllib)."""
+    lines: list[str] = []
+    scalars = {k: v for k, v in data.items() if not isinstance(v, dict)}
+    tables = {k: v for k, v in data.items() if isinstance(v, dict)}
+    if prefix and (scalars or not tables):
+        lines.append(f"[{prefix}]")
+    for k, v in scalars.items():
+        lines.append(f"{k} = {_toml_value(v)}")
+    if scalars or (prefix and not tables):
+        lines.append("")
+    for k, v in tables.items():
+        lines.append(dict_to_toml(v, f"{prefix}.{k}" if prefix else k).rstrip("\n"))
+        lines.append("")
+    return "\n".join(lines).rstrip("\n") + "\n"

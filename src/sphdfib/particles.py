@@ -1,0 +1,98 @@
+"""The particle set: one struct of arrays for fluid, walls and forced bodies.
+
+Every particle belongs to the SPH continuum (it carries mass, density and pressure and enters
+every sum). ``kind`` says how it moves: fluid particles are advected; forced particles (walls,
+lids and, later, immersed bodies) have volume-of-solid eta = 1 and take the solid velocity
+(us, vs) in the corrector while their positions are prescribed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .neighbours import CellGrid, build_neighbour_order, gather_f8, gather_i8
+
+FLUID = 0
+WALL = 1
+BODY = 2
+
+#: arrays that define the state and travel with the particles when they are reordered
+STATE_FLOAT = ("x", "y", "u", "v", "rho", "mass", "eta", "us", "vs", "x_ref", "y_ref")
+STATE_INT = ("id", "kind", "body")
+#: per-step work arrays, recomputed every step
+WORK_FLOAT = (
+    "p", "pterm", "vol", "grad_rho_x", "grad_rho_y", "visc_corr_x", "visc_corr_y",
+    "density_rate", "ax", "ay", "fvx", "fvy", "u_visc", "v_visc",
+)
+
+
+class ParticleSet:
+    """Struct-of-arrays particle storage, kept in cell order for the pair passes."""
+
+    def __init__(self, **arrays: np.ndarray):
+        n = len(arrays["x"])
+        for name in STATE_FLOAT:
+            a = arrays.get(name)
+            setattr(self, name, np.zeros(n) if a is None else np.ascontiguousarray(a, dtype=np.float64))
+        for name in STATE_INT:
+            a = arrays.get(name)
+            default = np.arange(n) if name == "id" else (np.full(n, -1) if name == "body" else np.zeros(n))
+            setattr(self, name, np.ascontiguousarray(default if a is None else a, dtype=np.int64))
+        for name in WORK_FLOAT:
+            setattr(self, name, np.zeros(n))
+        self.cell = np.zeros(n, dtype=np.int64)
+        self.order = np.zeros(n, dtype=np.int64)
+        self._scratch_f = np.empty(n)
+        self._scratch_i = np.empty(n, dtype=np.int64)
+        self.cell_start = np.zeros(1, dtype=np.int64)
+        for name in STATE_FLOAT + STATE_INT:
+            if getattr(self, name).shape != (n,):
+                raise ValueError(f"particle array {name!r} must have shape ({n},)")
+
+    @property
+    def n(self) -> int:
+        return self.x.shape[0]
+
+    @property
+    def is_fluid(self) -> np.ndarray:
+        return self.kind == FLUID
+
+    def count(self, kind: int) -> int:
+        return int(np.count_nonzero(self.kind == kind))
+
+    def sort_by_cell(self, grid: CellGrid) -> None:
+        """Rebuild the cell lists and reorder every state array into cell order.
+
+        The counting sort is stable, so the order (and hence every result) is a deterministic
+        function of the positions, independent of the thread count.
+        """
+        if self.cell_start.shape[0] != grid.n_cells + 1:
+            self.cell_start = np.zeros(grid.n_cells + 1, dtype=np.int64)
+        build_neighbour_order(grid, self.x, self.y, self.cell, self.order, self.cell_start)
+        for name in STATE_FLOAT:
+            a = getattr(self, name)
+            gather_f8(a, self.order, self._scratch_f)
+            setattr(self, name, self._scratch_f)
+            self._scratch_f = a
+        for name in STATE_INT + ("cell",):
+            a = getattr(self, name)
+            gather_i8(a, self.order, self._scratch_i)
+            setattr(self, name, self._scratch_i)
+            self._scratch_i = a
+
+    def state(self) -> dict[str, np.ndarray]:
+        """Copies of the state arrays (for checkpoints)."""
+        return {name: getattr(self, name).copy() for name in STATE_FLOAT + STATE_INT}
+
+    @classmethod
+    def from_state(cls, arrays: dict[str, np.ndarray]) -> "ParticleSet":
+        return cls(**{k: arrays[k] for k in STATE_FLOAT + STATE_INT if k in arrays})
+
+    def in_id_order(self) -> np.ndarray:
+        """Permutation that lists particles by their id (stable output order)."""
+        return np.argsort(self.id, kind="stable")
+
+    def nbytes(self) -> int:
+        return sum(getattr(self, k).nbytes for k in STATE_FLOAT + STATE_INT + WORK_FLOAT) + \
+            self.cell.nbytes + self.order.nbytes + self._scratch_f.nbytes + self._scratch_i.nbytes + \
+            self.cell_start.nbytes

@@ -1,0 +1,92 @@
+"""Wall boundary condition of Adami, Hu & Adams (2012), J. Comput. Phys. 231, 7057.
+
+Wall particles are kept at their prescribed velocity u_wall in the continuity equation, but the
+viscous term sees the extrapolated velocity
+
+    u_visc_w = 2 u_wall - u~_w,   u~_w = sum_f u_f W_wf / sum_f W_wf           (eq. 22-23)
+
+so that the no-slip condition holds on the wall surface (half a spacing outside the last fluid
+row) rather than half a spacing inside the wall. The wall pressure is the Shepard extrapolation
+of the fluid pressure with the hydrostatic (and wall-acceleration) correction
+
+    p_w = ( sum_f p_f W_wf + (g - a_w) . sum_f rho_f (x_w - x_f) W_wf ) / sum_f W_wf   (eq. 27)
+
+and the wall density follows from the EOS. Why: with plain forced wall particles at u_wall
+(DualSPHysics' dynamic boundaries) the Poiseuille start-up is off by 6.5 % of u_max at
+dx = 1/40 (a slip of about half a spacing); with this condition it is within 0.5 %
+(validation numbers in tests/test_physics.py and README).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from ..kernels import wendland_c2
+from ..neighbours import minimum_image, stencil_row, stencil_rows
+from ..particles import FLUID, WALL
+
+
+@njit(cache=True, parallel=True, fastmath=True)
+def wall_boundary_pass(
+    x, y, u, v, rho, kind, us, vs, cell, cell_start, ncx, ncy, period_x, period_y,
+    inv_h, alpha, c0, p_background, gx, gy, u_visc, v_visc,
+):
+    """Extrapolated viscous velocity and density of wall particles (fluid: u_visc = u).
+
+    Fluid pressures are computed here from the EOS on the fly, p_f = c0^2 (rho_f - 1) + p_b, so the
+    pass needs no pressure array; the wall density is set so that the EOS returns p_w.
+    Walls move at constant velocity here (a_w = 0).
+    """
+    n = x.shape[0]
+    px_on = period_x > 0.0
+    py_on = period_y > 0.0
+    inv_px = 1.0 / period_x if px_on else 0.0
+    inv_py = 1.0 / period_y if py_on else 0.0
+    c2 = c0 * c0
+    for i in prange(n):
+        if kind[i] != WALL:
+            u_visc[i] = u[i]
+            v_visc[i] = v[i]
+            continue
+        xi = x[i]
+        yi = y[i]
+        c = cell[i]
+        iy = c // ncx
+        ix = c - iy * ncx
+        sw = 0.0
+        su = 0.0
+        sv = 0.0
+        sp = 0.0
+        srx = 0.0
+        sry = 0.0
+        rows = stencil_rows(iy, ncy, py_on)
+        for r in range(3):
+            row = rows[r]
+            if row < 0:
+                continue
+            seg = stencil_row(cell_start, row, ix, ncx, px_on)
+            for s in range(3):
+                a = np.uint64(seg[2 * s])
+                b = np.uint64(seg[2 * s + 1])
+                for j in range(a, b):
+                    dx = minimum_image(xi - x[j], period_x, inv_px)
+                    dy = minimum_image(yi - y[j], period_y, inv_py)
+                    w = wendland_c2(np.sqrt(dx * dx + dy * dy), inv_h, alpha)
+                    w = w if kind[j] == FLUID else 0.0
+                    sw += w
+                    su += u[j] * w
+                    sv += v[j] * w
+                    sp += (c2 * (rho[j] - 1.0) + p_background) * w
+                    srx += rho[j] * dx * w
+                    sry += rho[j] * dy * w
+        if sw > 0.0:
+            inv = 1.0 / sw
+            u_visc[i] = 2.0 * us[i] - su * inv
+            v_visc[i] = 2.0 * vs[i] - sv * inv
+            p_w = (sp + gx * srx + gy * sry) * inv
+            rho[i] = 1.0 + (p_w - p_background) / c2
+        else:
+            u_visc[i] = us[i]
+            v_visc[i] = vs[i]
+            rho[i] = 1.0

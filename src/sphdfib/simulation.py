@@ -1,0 +1,163 @@
+"""Simulation: the clock, stop criteria, runtime guards and callbacks on schedules.
+
+The model (case, particles, scheme) knows nothing of files; output writers are callbacks
+attached with a schedule (Oceananigans' separation of model, simulation and output writers).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from .case import Case
+from .geometry import build_particles
+from .integrate import fluid_extremes
+from .particles import FLUID, ParticleSet
+from .scheme import DeltaSPHScheme
+
+
+class SimulationDiverged(RuntimeError):
+    """The run became unstable; ``diagnosis`` says which particle, where, what and when."""
+
+    def __init__(self, diagnosis: str):
+        super().__init__(diagnosis)
+        self.diagnosis = diagnosis
+
+
+@dataclass
+class Schedule:
+    """Fires every ``steps`` steps, or every ``interval`` of simulated time (not both)."""
+
+    steps: int = 0
+    interval: float = 0.0
+    next_time: float = 0.0
+
+    def due(self, step: int, t: float, dt: float) -> bool:
+        if self.steps:
+            return step % self.steps == 0
+        if self.interval > 0 and t >= self.next_time - 1e-6 * dt:
+            while self.next_time <= t + 1e-6 * dt:
+                self.next_time += self.interval
+            return True
+        return False
+
+
+@dataclass
+class Callback:
+    schedule: Schedule
+    func: Callable[["Simulation"], None]
+    name: str = ""
+
+
+class Simulation:
+    """Time loop of one case: ``Simulation(case).run()``."""
+
+    #: density error |rho - 1| beyond which the run is declared unstable
+    DENSITY_ERROR_LIMIT = 0.2
+
+    def __init__(self, case: Case, particles: ParticleSet | None = None, t: float = 0.0, step: int = 0):
+        self.case = case
+        self.ps = particles if particles is not None else build_particles(case)
+        self.scheme = DeltaSPHScheme(case)
+        self.t = t
+        self.step = step
+        self.dt = case.dt
+        self.callbacks: list[Callback] = []
+        self.wall_start = time.perf_counter()
+        self.wall_seconds = 0.0
+        self._last_extremes = (0.0, 0.0, 0.0)
+
+    # ------------------------------------------------------------------ schedule
+    def add_callback(self, func, *, steps: int = 0, interval: float = 0.0, name: str = "") -> Callback:
+        if (steps > 0) == (interval > 0):
+            raise ValueError("a callback needs exactly one of steps > 0 or interval > 0")
+        cb = Callback(Schedule(steps=steps, interval=interval, next_time=self.t), func, name)
+        self.callbacks.append(cb)
+        return cb
+
+    def _fire(self, force: bool = False) -> None:
+        for cb in self.callbacks:
+            if cb.schedule.due(self.step, self.t, self.dt) or force:
+                cb.func(self)
+
+    # ------------------------------------------------------------------ stepping
+    @property
+    def t_end(self) -> float:
+        return self.case.time.end
+
+    @property
+    def finished(self) -> bool:
+        c = self.case
+        if c.time.max_steps is not None and self.step >= c.time.max_steps:
+            return True
+        return self.t >= c.time.end - 1e-9 * self.dt
+
+    def next_dt(self) -> float:
+        if not self.case.numerics.adaptive_time_step or self.step == 0:
+            return self.case.dt
+        umax, amax, _ = self._last_extremes
+        return self.case.stable_dt(max_speed=umax, max_accel=amax)
+
+    def advance(self) -> None:
+        """One time step, then the runtime guards."""
+        self.dt = min(self.next_dt(), self.case.time.end - self.t) if not self.case.numerics.time_step \
+            else self.case.dt
+        self.scheme.step(self.ps, self.t, self.dt)
+        self.step += 1
+        self.t = self.t + self.dt
+        ps = self.ps
+        self._last_extremes = fluid_extremes(ps.u, ps.v, ps.ax, ps.ay, ps.rho, ps.kind)
+        self.check_health()
+
+    def check_health(self) -> None:
+        """Stop with a diagnosis on NaN/Inf, a density error beyond the limit or a dt collapse."""
+        ps = self.ps
+        umax, _, drho = self._last_extremes
+        if not (math.isfinite(umax) and math.isfinite(drho)) or drho > self.DENSITY_ERROR_LIMIT \
+                or not np.isfinite(ps.x[0]):
+            bad = ~(np.isfinite(ps.rho) & np.isfinite(ps.u) & np.isfinite(ps.v) & np.isfinite(ps.x) & np.isfinite(ps.y))
+            if bad.any():
+                i = int(np.flatnonzero(bad)[0])
+                what = "non-finite state (NaN or Inf)"
+            else:
+                err = np.where(ps.kind == FLUID, np.abs(ps.rho - 1.0), 0.0)
+                i = int(np.argmax(err))
+                what = f"density error |rho - 1| = {err[i]:.3g} > {self.DENSITY_ERROR_LIMIT}"
+            raise SimulationDiverged(
+                f"{what} at step {self.step}, t = {self.t:.6g}: particle id {int(ps.id[i])} "
+                f"(kind {int(ps.kind[i])}) at ({ps.x[i]:.6g}, {ps.y[i]:.6g}), "
+                f"u = ({ps.u[i]:.4g}, {ps.v[i]:.4g}), rho = {ps.rho[i]:.6g}; "
+                f"reduce numerics.time_step or the CFL numbers, or refine numerics.spacing")
+        if self.case.numerics.adaptive_time_step and self.dt < 1e-3 * self.case.dt and not self.finished:
+            raise SimulationDiverged(
+                f"time step collapsed to {self.dt:.3g} (initial estimate {self.case.dt:.3g}) at step "
+                f"{self.step}, t = {self.t:.6g}: max |u| = {umax:.4g}")
+
+    def run(self, progress: Callable[["Simulation"], None] | None = None) -> "Simulation":
+        """Run to the end time (or max_steps), firing callbacks on their schedules."""
+        self.wall_start = time.perf_counter() - self.wall_seconds
+        self._fire()
+        while not self.finished:
+            self.advance()
+            self.wall_seconds = time.perf_counter() - self.wall_start
+            self._fire()
+            if progress is not None:
+                progress(self)
+        return self
+
+    # ------------------------------------------------------------------ diagnostics
+    def diagnostics(self) -> dict[str, float]:
+        """Step, time and the fluid diagnostics of the run-directory contract."""
+        ps = self.ps
+        fluid = ps.kind == FLUID
+        umax, _, drho = fluid_extremes(ps.u, ps.v, ps.ax, ps.ay, ps.rho, ps.kind)
+        ke = 0.5 * float(np.sum(ps.mass[fluid] * (ps.u[fluid] ** 2 + ps.v[fluid] ** 2)))
+        return {"step": self.step, "t": self.t, "dt": self.dt, "max_speed": umax,
+                "density_error": drho, "kinetic_energy": ke}
+
+    def particle_steps_per_second(self) -> float:
+        return self.ps.n * self.step / self.wall_seconds if self.wall_seconds > 0 else 0.0

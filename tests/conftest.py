@@ -1,0 +1,68 @@
+"""Shared fixtures: particle lattices on which operators are compared with exact values."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sphdfib.kernels import kernel_alpha
+from sphdfib.neighbours import CellGrid
+from sphdfib.particles import ParticleSet
+from sphdfib.physics.eos import equation_of_state
+from sphdfib.physics.rates import rates_pass
+from sphdfib.physics.renormalise import renormalisation_pass
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def pytest_addoption(parser):
+    parser.addoption("--data-dir", default=str(ROOT.parent / "shared" / "data"),
+                     help="folder with the reference data (ghia_1982/, dutsch_1998/)")
+
+
+@pytest.fixture
+def data_dir(request) -> Path:
+    path = Path(request.config.getoption("--data-dir"))
+    if not path.is_dir():
+        pytest.skip(f"reference data not found at {path} (pass --data-dir)")
+    return path
+
+
+class Lattice:
+    """A square block of n x n particles (spacing dx), periodic or not, with the two passes."""
+
+    def __init__(self, n=24, dx=0.1, h_over_dx=2.0, periodic=False):
+        self.dx, self.h = dx, h_over_dx * dx
+        xs = (np.arange(n) + 0.5) * dx
+        gx, gy = np.meshgrid(xs, xs)
+        L = n * dx
+        self.grid = CellGrid.covering(0.0, L, 0.0, L, 2 * self.h,
+                                      period_x=L if periodic else 0.0, period_y=L if periodic else 0.0)
+        self.ps = ParticleSet(x=gx.ravel(), y=gy.ravel(), rho=np.ones(n * n), mass=np.full(n * n, dx * dx))
+        self.ps.sort_by_cell(self.grid)
+        self.L = L
+
+    def passes(self, c0=10.0, delta=0.1, nu=1.0, c_corr=1.0, renormalise=True, accel=(0.0, 0.0),
+               hydro_coef=(0.0, 0.0)):
+        ps, g = self.ps, self.grid
+        alpha = kernel_alpha(self.h, 2)
+        equation_of_state(ps.rho, ps.mass, c0, 0.0, ps.p, ps.pterm, ps.vol)
+        renormalisation_pass(ps.x, ps.y, ps.u, ps.v, ps.rho, ps.vol, ps.cell, ps.cell_start, g.ncx,
+                             g.ncy, g.period_x, g.period_y, 1 / self.h, alpha, c_corr, renormalise,
+                             ps.grad_rho_x, ps.grad_rho_y, ps.visc_corr_x, ps.visc_corr_y)
+        rates_pass(ps.x, ps.y, ps.u, ps.v, ps.u, ps.v, ps.rho, ps.mass, ps.vol, ps.pterm, ps.grad_rho_x,
+                   ps.grad_rho_y, ps.visc_corr_x, ps.visc_corr_y, ps.cell, ps.cell_start, g.ncx, g.ncy,
+                   g.period_x, g.period_y, 1 / self.h, alpha, delta * self.h * c0,
+                   hydro_coef[0], hydro_coef[1], nu, accel[0], accel[1], ps.density_rate, ps.ax, ps.ay)
+        return ps
+
+    def interior(self, margin_h=2.0):
+        ps, m = self.ps, margin_h * self.h
+        return (ps.x > m) & (ps.x < self.L - m) & (ps.y > m) & (ps.y < self.L - m)
+
+
+@pytest.fixture
+def lattice():
+    return Lattice
