@@ -7,11 +7,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sphdfib.kernels import kernel_alpha
+from sphdfib.kernels import kernel_alpha, wendland_c2
 from sphdfib.neighbours import CellGrid
 from sphdfib.particles import ParticleSet
 from sphdfib.physics.eos import equation_of_state
-from sphdfib.physics.rates import rates_pass
+from sphdfib.physics.rates import continuity_pass, momentum_pass
 from sphdfib.physics.renormalise import renormalisation_pass
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -45,17 +45,22 @@ class Lattice:
         self.L = L
 
     def passes(self, c0=10.0, delta=0.1, nu=1.0, c_corr=1.0, renormalise=True, accel=(0.0, 0.0),
-               hydro_coef=(0.0, 0.0)):
+               hydro_coef=(0.0, 0.0), shift_coef=0.0):
         ps, g = self.ps, self.grid
         alpha = kernel_alpha(self.h, 2)
         equation_of_state(ps.rho, ps.mass, c0, 0.0, ps.p, ps.pterm, ps.vol)
         renormalisation_pass(ps.x, ps.y, ps.u, ps.v, ps.rho, ps.vol, ps.cell, ps.cell_start, g.ncx,
                              g.ncy, g.period_x, g.period_y, 1 / self.h, alpha, c_corr, renormalise,
-                             ps.grad_rho_x, ps.grad_rho_y, ps.visc_corr_x, ps.visc_corr_y)
-        rates_pass(ps.x, ps.y, ps.u, ps.v, ps.u, ps.v, ps.rho, ps.mass, ps.vol, ps.pterm, ps.grad_rho_x,
+                             shift_coef, 1.0 / wendland_c2(self.dx, 1 / self.h, alpha), ps.kind, ps.surface, ps.surface_next,
+                             ps.grad_rho_x, ps.grad_rho_y, ps.visc_corr_x, ps.visc_corr_y,
+                             ps.shift_x, ps.shift_y)
+        momentum_pass(ps.x, ps.y, ps.u, ps.v, ps.rho, ps.mass, ps.vol, ps.pterm, ps.grad_rho_x,
                    ps.grad_rho_y, ps.visc_corr_x, ps.visc_corr_y, ps.cell, ps.cell_start, g.ncx, g.ncy,
                    g.period_x, g.period_y, 1 / self.h, alpha, delta * self.h * c0,
-                   hydro_coef[0], hydro_coef[1], nu, accel[0], accel[1], ps.density_rate, ps.ax, ps.ay)
+                   hydro_coef[0], hydro_coef[1], nu, accel[0], accel[1], ps.kind, True,
+                      ps.diffusion_rate, ps.ax, ps.ay)
+        continuity_pass(ps.x, ps.y, ps.u, ps.v, ps.mass, ps.cell, ps.cell_start, g.ncx, g.ncy,
+                        g.period_x, g.period_y, 1 / self.h, alpha, ps.diffusion_rate, ps.density_rate)
         return ps
 
     def interior(self, margin_h=2.0):

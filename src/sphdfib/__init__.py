@@ -1,3 +1,18 @@
-"""sphdfib: weakly compressible delta-SPH with a direct-forcing immersed boundary."""
+"""sphdfib: weakly compressible delta-SPH with a direct-forcing immersed boundary.
+
+Public API::
+
+    from sphdfib import load_case, Simulation, run, open_run
+    case = load_case("cases/quickstart.toml", ["numerics.spacing=0.02"])
+    result = run(case, "runs/quickstart")
+    data = open_run("runs/quickstart")
+"""
 
 __version__ = "0.1.0"
+
+from .case import Case, CaseError, load_case  # noqa: E402
+from .rundir import open_run  # noqa: E402
+from .runner import run_case as run  # noqa: E402
+from .simulation import Simulation, SimulationDiverged  # noqa: E402
+
+__all__ = ["Case", "CaseError", "Simulation", "SimulationDiverged", "load_case", "open_run", "run"]

@@ -37,6 +37,15 @@ class CaseInfo(_Model):
 
 class Wall(_Model):
     velocity: Vector = Field((0.0, 0.0), description="wall (or lid) velocity; must be tangential")
+    ramp_time: Annotated[float, Field(ge=0.0)] = Field(
+        0.0, description="the wall speed rises smoothly from 0 over this time (0: impulsive start)")
+
+    def speed_factor(self, t: float) -> float:
+        """Smooth start (1 - cos(pi t/T))/2 for t < T, then 1: avoids the acoustic shock of an
+        impulsive start (Delta p ~ rho0 c0 U, 10 % of the density at c0 = 10 U)."""
+        if self.ramp_time <= 0.0 or t >= self.ramp_time:
+            return 1.0
+        return 0.5 * (1.0 - math.cos(math.pi * max(t, 0.0) / self.ramp_time))
 
 
 class Walls(_Model):
@@ -96,9 +105,13 @@ class Numerics(_Model):
     delta: Annotated[float, Field(ge=0.0, le=1.0)] = 0.1
     viscous_correction: Annotated[float, Field(ge=0.0, le=1.0)] = Field(
         1.0, description="C_corr of the renormalised truncation correction (0 = plain Morris)")
+    shifting: Annotated[float, Field(ge=0.0, le=5.0)] = Field(
+        1.0, description="particle shifting coefficient C_shift of delta+-SPH (Sun et al. 2017); 0 = off")
     background_pressure: Annotated[float, Field(ge=0.0)] = 0.0
     time_step: Positive | None = Field(None, description="fixed dt; derived from the criteria when absent")
     adaptive_time_step: bool = Field(False, description="recompute dt every step from the measured state")
+    max_density_error: Annotated[float, Field(gt=0.0, le=1.0)] = Field(
+        0.2, description="runtime guard: stop when max |rho - 1| over the fluid exceeds this")
     cfl: Annotated[float, Field(gt=0.0, le=0.5)] = 0.25
     viscous_cfl: Annotated[float, Field(gt=0.0, le=0.25)] = 0.125
     force_cfl: Annotated[float, Field(gt=0.0, le=0.5)] = 0.25

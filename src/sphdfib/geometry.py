@@ -17,6 +17,9 @@ from .case import Case, CaseError
 from .neighbours import CellGrid
 from .particles import FLUID, WALL, ParticleSet
 
+#: index of each wall side, stored in ParticleSet.body for wall particles
+WALL_SIDES = ("bottom", "top", "left", "right")
+
 
 def lattice(x0: float, x1: float, y0: float, y1: float, dx: float) -> tuple[np.ndarray, np.ndarray]:
     """Cell-centred square lattice covering [x0, x1] x [y0, y1]."""
@@ -86,8 +89,11 @@ def build_particles(case: Case) -> ParticleSet:
         0.0, case.domain.length, 0.0, case.domain.height, dx)
     uf, vf, pf = initial_velocity(case, xf, yf)
     xs, ys, us_, vs_, kinds = [xf], [yf], [np.zeros_like(xf)], [np.zeros_like(xf)], [np.full(xf.size, FLUID)]
+    groups = [np.full(xf.size, -1)]
     for side, xw, yw in wall_blocks(case):
-        vel = getattr(case.walls, side).velocity
+        wall = getattr(case.walls, side)
+        vel = np.array(wall.velocity) * wall.speed_factor(0.0)
+        groups.append(np.full(xw.size, WALL_SIDES.index(side)))
         xs.append(xw)
         ys.append(yw)
         us_.append(np.full(xw.size, vel[0]))
@@ -104,7 +110,7 @@ def build_particles(case: Case) -> ParticleSet:
     mass = np.full(x.size, dx * dx) * rho  # uniform volume dx^2 at the initial density
     eta = (kind != FLUID).astype(float)
     return ParticleSet(x=x, y=y, u=u, v=v, rho=rho, mass=mass, eta=eta, us=us, vs=vs,
-                       x_ref=x.copy(), y_ref=y.copy(), kind=kind)
+                       x_ref=x.copy(), y_ref=y.copy(), kind=kind, body=np.concatenate(groups))
 
 
 def cell_grid(case: Case) -> CellGrid:

@@ -1,4 +1,7 @@
-"""Time integration kernels: predictor, direct-forcing corrector and drift (method.md section 8)."""
+"""Time integration kernels: predictor, direct-forcing corrector, density update and drift.
+
+Symplectic Euler (method.md section 8, with div u from u^{n+1}; see physics/rates.py for why).
+"""
 
 from __future__ import annotations
 
@@ -10,37 +13,53 @@ from .particles import FLUID
 
 
 @njit(cache=True, parallel=True, fastmath=True)
-def predict_force_drift(
-    x, y, u, v, rho, density_rate, ax, ay, eta, us, vs, kind, fvx, fvy, dt,
-    period_x, period_y,
-):
-    """One step of the predictor-corrector for every particle.
+def predict_and_force(u, v, ax, ay, eta, us, vs, fvx, fvy, dt):
+    """Predictor and direct-forcing corrector of the velocity, for every particle.
 
-    predictor   u* = u^n + dt a,   rho^{n+1} = rho^n + dt Drho/Dt
+    predictor   u* = u^n + dt a
     forcing     f = eta (u_s - u*)/dt   (the DFIB virtual force; zero where eta = 0)
-    corrector   u^{n+1} = u* + dt f
-    drift       x^{n+1} = x^n + dt u^{n+1} for fluid particles; forced particles are placed by
-                their prescribed motion elsewhere (walls do not move)
+    corrector   u^{n+1} = u* + dt f     (= u_s where eta = 1)
 
-    Periodic coordinates are wrapped back into [0, period).
+    The virtual force is kept in (fvx, fvy) for the body loads.
     """
     inv_dt = 1.0 / dt
-    for i in prange(x.shape[0]):
+    for i in prange(u.shape[0]):
         ustar = u[i] + dt * ax[i]
         vstar = v[i] + dt * ay[i]
-        rho[i] += dt * density_rate[i]
         e = eta[i]
         fx = e * (us[i] - ustar) * inv_dt
         fy = e * (vs[i] - vstar) * inv_dt
         fvx[i] = fx
         fvy[i] = fy
-        un = ustar + dt * fx
-        vn = vstar + dt * fy
-        u[i] = un
-        v[i] = vn
+        u[i] = ustar + dt * fx
+        v[i] = vstar + dt * fy
+
+
+@njit(cache=True, parallel=True, fastmath=True)
+def update_density_and_drift(x, y, u, v, rho, density_rate, kind, shift_x, shift_y, grad_rho_x,
+                             grad_rho_y, max_shift, dt, period_x, period_y):
+    """rho^{n+1} = rho^n + dt Drho/Dt and x^{n+1} = x^n + dt u^{n+1} + dr for fluid particles.
+
+    dr is the particle-shifting displacement of pass 1, capped at ``max_shift`` per step. A
+    shifted particle takes the density of the place it moves to, rho += dr . <grad rho>^L (the
+    first-order ALE correction): without it, shifting in a hydrostatic tank moves particles
+    across the pressure gradient with their old density (interior pressure error 4.9 % of
+    rho0 g H instead of 1.0 %).
+    Forced particles are placed by their prescribed motion elsewhere (walls do not move).
+    Periodic coordinates are wrapped back into [0, period).
+    """
+    for i in prange(x.shape[0]):
+        rho[i] += dt * density_rate[i]
         if kind[i] == FLUID:
-            xn = x[i] + dt * un
-            yn = y[i] + dt * vn
+            sx = shift_x[i]
+            sy = shift_y[i]
+            mag = math.sqrt(sx * sx + sy * sy)
+            if mag > max_shift:
+                sx *= max_shift / mag
+                sy *= max_shift / mag
+            rho[i] += sx * grad_rho_x[i] + sy * grad_rho_y[i]
+            xn = x[i] + dt * u[i] + sx
+            yn = y[i] + dt * v[i] + sy
             if period_x > 0.0:
                 xn -= period_x * math.floor(xn / period_x)
             if period_y > 0.0:

@@ -18,11 +18,11 @@ BODY = 2
 
 #: arrays that define the state and travel with the particles when they are reordered
 STATE_FLOAT = ("x", "y", "u", "v", "rho", "mass", "eta", "us", "vs", "x_ref", "y_ref")
-STATE_INT = ("id", "kind", "body")
+STATE_INT = ("id", "kind", "body", "surface")
 #: per-step work arrays, recomputed every step
 WORK_FLOAT = (
     "p", "pterm", "vol", "grad_rho_x", "grad_rho_y", "visc_corr_x", "visc_corr_y",
-    "density_rate", "ax", "ay", "fvx", "fvy", "u_visc", "v_visc",
+    "density_rate", "diffusion_rate", "ax", "ay", "fvx", "fvy", "u_visc", "v_visc", "shift_x", "shift_y",
 )
 
 
@@ -37,9 +37,11 @@ class ParticleSet:
         for name in STATE_INT:
             a = arrays.get(name)
             default = np.arange(n) if name == "id" else (np.full(n, -1) if name == "body" else np.zeros(n))
+            # "surface": free-surface flag of the last step (delta+-SPH shifting)
             setattr(self, name, np.ascontiguousarray(default if a is None else a, dtype=np.int64))
         for name in WORK_FLOAT:
             setattr(self, name, np.zeros(n))
+        self.surface_next = np.zeros(n, dtype=np.int64)
         self.cell = np.zeros(n, dtype=np.int64)
         self.order = np.zeros(n, dtype=np.int64)
         self._scratch_f = np.empty(n)

@@ -4,8 +4,9 @@
     2. walls: Adami extrapolation of the no-slip velocity and the wall pressure
     3. EOS: p, p/rho^2 and V = m/rho from the current density
     4. pass 1: renormalisation L_i, <grad rho>^L, viscous truncation correction
-    5. pass 2: Drho/Dt and the acceleration without forcing, for every particle
-    6. predictor, virtual force on forced particles (eta > 0), corrector, drift
+    5. pass 2: acceleration without forcing and the delta-SPH density diffusion
+    6. predictor u*, virtual force on forced particles (eta > 0) at t^{n+1}, corrector u^{n+1}
+    7. pass 3: continuity with u^{n+1}; density update; drift of the fluid particles
 """
 
 from __future__ import annotations
@@ -14,17 +15,17 @@ import time
 from dataclasses import dataclass, field
 
 from .case import Case
-from .geometry import cell_grid
-from .integrate import predict_force_drift
-from .kernels import kernel_alpha
+from .geometry import WALL_SIDES, cell_grid
+from .integrate import predict_and_force, update_density_and_drift
+from .kernels import kernel_alpha, wendland_c2
 from .neighbours import CellGrid
-from .particles import ParticleSet
+from .particles import WALL, ParticleSet
 from .physics.eos import equation_of_state
 from .physics.renormalise import renormalisation_pass
-from .physics.rates import rates_pass
+from .physics.rates import continuity_pass, momentum_pass
 from .physics.walls import wall_boundary_pass
 
-PHASES = ("neighbours", "walls", "eos", "pass1", "pass2", "integrate")
+PHASES = ("neighbours", "walls", "eos", "pass1", "pass2", "forcing", "pass3", "integrate")
 
 
 @dataclass
@@ -62,6 +63,11 @@ class DeltaSPHScheme:
         self.hydro_coef = (k * g[0], k * g[1])
         self.accel = case.uniform_acceleration
         self.adami_walls = n.wall_model == "adami"
+        # delta+-SPH shifting: C_shift Ma (2h)^2 with Ma = U/c0 of the case (fixed, so the
+        # result does not depend on the measured state), capped at 0.1 dx per step
+        self.shift_coef = n.shifting * case.expected_speed / case.c0 * (2.0 * case.h) ** 2
+        self.inv_w_dx = 1.0 / wendland_c2(case.dx, self.inv_h, self.alpha)
+        self.max_shift = 0.1 * case.dx
         self.gravity = g
         self.timer = PhaseTimer()
 
@@ -69,7 +75,7 @@ class DeltaSPHScheme:
         equation_of_state(ps.rho, ps.mass, self.c0, self.p_background, ps.p, ps.pterm, ps.vol)
 
     def compute_rates(self, ps: ParticleSet) -> None:
-        """Steps 1-4: neighbours, EOS and both pair passes; fills density_rate, ax, ay."""
+        """Steps 1-5: neighbours, walls, EOS, pass 1 and pass 2; fills ax, ay, diffusion rate."""
         g, timer = self.grid, self.timer
         t0 = time.perf_counter() if timer.enabled else 0.0
         ps.sort_by_cell(g)
@@ -92,27 +98,49 @@ class DeltaSPHScheme:
         renormalisation_pass(
             ps.x, ps.y, ps.u_visc, ps.v_visc, ps.rho, ps.vol, ps.cell, ps.cell_start, g.ncx, g.ncy,
             g.period_x, g.period_y, self.inv_h, self.alpha, self.c_corr, self.renormalise_density,
-            ps.grad_rho_x, ps.grad_rho_y, ps.visc_corr_x, ps.visc_corr_y,
+            self.shift_coef, self.inv_w_dx, ps.kind, ps.surface, ps.surface_next,
+            ps.grad_rho_x, ps.grad_rho_y, ps.visc_corr_x, ps.visc_corr_y, ps.shift_x, ps.shift_y,
         )
+        ps.surface, ps.surface_next = ps.surface_next, ps.surface
         if timer.enabled:
             t0 = timer.mark("pass1", t0)
-        rates_pass(
-            ps.x, ps.y, ps.u, ps.v, ps.u_visc, ps.v_visc, ps.rho, ps.mass, ps.vol, ps.pterm, ps.grad_rho_x, ps.grad_rho_y,
+        momentum_pass(
+            ps.x, ps.y, ps.u_visc, ps.v_visc, ps.rho, ps.mass, ps.vol, ps.pterm, ps.grad_rho_x, ps.grad_rho_y,
             ps.visc_corr_x, ps.visc_corr_y, ps.cell, ps.cell_start, g.ncx, g.ncy, g.period_x,
             g.period_y, self.inv_h, self.alpha, self.delta_h_c0, self.hydro_coef[0],
-            self.hydro_coef[1], self.nu, self.accel[0], self.accel[1], ps.density_rate, ps.ax, ps.ay,
+            self.hydro_coef[1], self.nu, self.accel[0], self.accel[1], ps.kind, not self.adami_walls,
+            ps.diffusion_rate, ps.ax, ps.ay,
         )
         if timer.enabled:
             timer.mark("pass2", t0)
 
+    def set_wall_velocity(self, ps: ParticleSet, t: float) -> None:
+        """Solid velocity u_s of wall particles at time t (only walls that ramp up change)."""
+        for index, side in enumerate(WALL_SIDES):
+            wall = getattr(self.case.walls, side)
+            if wall is None or wall.ramp_time <= 0.0 or t > wall.ramp_time + 1e-12 * wall.ramp_time:
+                continue
+            s = wall.speed_factor(t)
+            mask = (ps.kind == WALL) & (ps.body == index)
+            ps.us[mask] = s * wall.velocity[0]
+            ps.vs[mask] = s * wall.velocity[1]
+
     def step(self, ps: ParticleSet, t: float, dt: float) -> None:
         """Advance the particle set from t to t + dt."""
+        timer, g = self.timer, self.grid
         self.compute_rates(ps)
-        t0 = time.perf_counter() if self.timer.enabled else 0.0
-        g = self.grid
-        predict_force_drift(
-            ps.x, ps.y, ps.u, ps.v, ps.rho, ps.density_rate, ps.ax, ps.ay, ps.eta, ps.us, ps.vs,
-            ps.kind, ps.fvx, ps.fvy, dt, g.period_x, g.period_y,
-        )
-        if self.timer.enabled:
-            self.timer.mark("integrate", t0)
+        t0 = time.perf_counter() if timer.enabled else 0.0
+        # forced particles take the solid velocity at t^{n+1} in the corrector (method.md 8.5)
+        self.set_wall_velocity(ps, t + dt)
+        predict_and_force(ps.u, ps.v, ps.ax, ps.ay, ps.eta, ps.us, ps.vs, ps.fvx, ps.fvy, dt)
+        if timer.enabled:
+            t0 = timer.mark("forcing", t0)
+        continuity_pass(ps.x, ps.y, ps.u, ps.v, ps.mass, ps.cell, ps.cell_start, g.ncx, g.ncy,
+                        g.period_x, g.period_y, self.inv_h, self.alpha, ps.diffusion_rate, ps.density_rate)
+        if timer.enabled:
+            t0 = timer.mark("pass3", t0)
+        update_density_and_drift(ps.x, ps.y, ps.u, ps.v, ps.rho, ps.density_rate, ps.kind,
+                                 ps.shift_x, ps.shift_y, ps.grad_rho_x, ps.grad_rho_y, self.max_shift,
+                                 dt, g.period_x, g.period_y)
+        if timer.enabled:
+            timer.mark("integrate", t0)

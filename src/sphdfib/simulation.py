@@ -56,9 +56,6 @@ class Callback:
 class Simulation:
     """Time loop of one case: ``Simulation(case).run()``."""
 
-    #: density error |rho - 1| beyond which the run is declared unstable
-    DENSITY_ERROR_LIMIT = 0.2
-
     def __init__(self, case: Case, particles: ParticleSet | None = None, t: float = 0.0, step: int = 0):
         self.case = case
         self.ps = particles if particles is not None else build_particles(case)
@@ -117,7 +114,7 @@ class Simulation:
         """Stop with a diagnosis on NaN/Inf, a density error beyond the limit or a dt collapse."""
         ps = self.ps
         umax, _, drho = self._last_extremes
-        if not (math.isfinite(umax) and math.isfinite(drho)) or drho > self.DENSITY_ERROR_LIMIT \
+        if not (math.isfinite(umax) and math.isfinite(drho)) or drho > self.case.numerics.max_density_error \
                 or not np.isfinite(ps.x[0]):
             bad = ~(np.isfinite(ps.rho) & np.isfinite(ps.u) & np.isfinite(ps.v) & np.isfinite(ps.x) & np.isfinite(ps.y))
             if bad.any():
@@ -126,7 +123,7 @@ class Simulation:
             else:
                 err = np.where(ps.kind == FLUID, np.abs(ps.rho - 1.0), 0.0)
                 i = int(np.argmax(err))
-                what = f"density error |rho - 1| = {err[i]:.3g} > {self.DENSITY_ERROR_LIMIT}"
+                what = f"density error |rho - 1| = {err[i]:.3g} > {self.case.numerics.max_density_error}"
             raise SimulationDiverged(
                 f"{what} at step {self.step}, t = {self.t:.6g}: particle id {int(ps.id[i])} "
                 f"(kind {int(ps.kind[i])}) at ({ps.x[i]:.6g}, {ps.y[i]:.6g}), "

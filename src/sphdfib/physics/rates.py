@@ -1,11 +1,17 @@
-"""Pass 2: density rate and acceleration of every particle, fused over one neighbour walk.
+"""Pass 2: acceleration and density diffusion; pass 3: the continuity term.
 
-    Drho_i/Dt = sum_j m_j (u_i - u_j) . grad_i W_ij + delta h c0 sum_j psi_ij . grad_i W_ij V_j
-    Du_i/Dt   = -sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2) grad_i W_ij
-                + nu ( <lap u>_i^Morris + c_corr term from pass 1 ) + g + f_body
+    pass 2   Du_i/Dt = -sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2) grad_i W_ij
+                       + nu ( <lap u>_i^Morris + c_corr term from pass 1 ) + g + f_body
+             D_i     = delta h c0 sum_j psi_ij . grad_i W_ij V_j          (density diffusion)
+    pass 3   Drho_i/Dt = sum_j m_j (u_i - u_j) . grad_i W_ij + D_i, with the velocity u^{n+1}
 
-method.md sections 3 and 4. The forcing of immersed bodies and walls is applied afterwards by
-the scheme (corrector), so these are the rates without forcing for every particle.
+method.md sections 3 and 4. Why the continuity term has a pass of its own: evaluating
+div u with the same velocity u^n as the pressure gradient makes the acoustic part of the scheme
+a forward-Euler oscillator, which grows as 1 + (c0 k dt)^2 per step; the renormalised
+diffusion is fourth order for smooth fields and does not damp the long waves, so the lid-driven
+cavity at Re = 100 blew up within 1500 steps. Taking div u from the corrected velocity u^{n+1}
+makes the acoustic update symplectic Euler (stable for c0 k dt < 2) at the cost of one light
+pass. The forcing of walls and bodies is applied in between (the corrector).
 """
 
 from __future__ import annotations
@@ -15,21 +21,26 @@ from numba import njit, prange
 
 from ..kernels import wendland_c2_f
 from ..neighbours import minimum_image, stencil_row, stencil_rows
+from ..particles import WALL
 from .continuity import continuity_pair, density_diffusion_pair
 from .momentum import morris_laplacian_pair, pressure_pair
 
 
 @njit(cache=True, parallel=True, fastmath=True)
-def rates_pass(
-    x, y, u, v, u_visc, v_visc, rho, mass, vol, pterm, grad_rho_x, grad_rho_y, visc_corr_x, visc_corr_y,
+def momentum_pass(
+    x, y, u_visc, v_visc, rho, mass, vol, pterm, grad_rho_x, grad_rho_y, visc_corr_x, visc_corr_y,
     cell, cell_start, ncx, ncy, period_x, period_y, inv_h, alpha,
-    delta_h_c0, hydro_coef_x, hydro_coef_y, nu, accel_x, accel_y,
-    density_rate, ax, ay,
+    delta_h_c0, hydro_coef_x, hydro_coef_y, nu, accel_x, accel_y, kind, diffuse_with_walls,
+    diffusion_rate, ax, ay,
 ):
     """Pass 2 (gather form). The viscous term uses (u_visc, v_visc): the velocity, except on
     Adami walls where it is the extrapolated no-slip velocity (physics/walls.py). ``hydro_coef`` = rho0 g / c0^2 for the Fourtakas variant, else 0.
 
     ``accel_x, accel_y`` is the uniform acceleration (gravity plus body force).
+    With ``diffuse_with_walls`` False the density diffusion skips wall partners: Adami walls take
+    their density from the fluid, so diffusing into them is meaningless, and doing so let the
+    hydrostatic tank drift (interior pressure error 1.8 % of rho0 g H at t = 10 with wall pairs,
+    0.5 % without).
     """
     n = x.shape[0]
     px_on = period_x > 0.0
@@ -39,8 +50,6 @@ def rates_pass(
     for i in prange(n):
         xi = x[i]
         yi = y[i]
-        ui = u[i]
-        vi = v[i]
         uvi = u_visc[i]
         vvi = v_visc[i]
         rhoi = rho[i]
@@ -50,7 +59,6 @@ def rates_pass(
         c = cell[i]
         iy = c // ncx
         ix = c - iy * ncx
-        dcont = 0.0
         ddiff = 0.0
         apx = 0.0
         apy = 0.0
@@ -71,12 +79,10 @@ def rates_pass(
                     r2 = dx * dx + dy * dy
                     f = wendland_c2_f(np.sqrt(r2), inv_h, alpha)
                     mj = mass[j]
-                    du = ui - u[j]
-                    dv = vi - v[j]
-                    dcont += continuity_pair(mj, du, dv, f, dx, dy)
                     # rho^H_j - rho^H_i = rho0 g . (x_j - x_i) / c0^2, x_j - x_i = -(dx, dy)
                     hydro = -(hydro_coef_x * dx + hydro_coef_y * dy)
-                    ddiff += density_diffusion_pair(
+                    wall_pair = kind[j] == WALL
+                    ddiff += (not wall_pair or diffuse_with_walls) * density_diffusion_pair(
                         rho[j] - rhoi, hydro, gix + grad_rho_x[j], giy + grad_rho_y[j],
                         vol[j], f, dx, dy,
                     )
@@ -86,6 +92,41 @@ def rates_pass(
                     lxp, lyp = morris_laplacian_pair(mj, rhoi, rho[j], u_visc[j] - uvi, v_visc[j] - vvi, f)
                     lx += lxp
                     ly += lyp
-        density_rate[i] = dcont + delta_h_c0 * ddiff
+        diffusion_rate[i] = delta_h_c0 * ddiff
         ax[i] = apx + nu * (lx + visc_corr_x[i]) + accel_x
         ay[i] = apy + nu * (ly + visc_corr_y[i]) + accel_y
+
+
+@njit(cache=True, parallel=True, fastmath=True)
+def continuity_pass(x, y, u, v, mass, cell, cell_start, ncx, ncy, period_x, period_y, inv_h, alpha,
+                    diffusion_rate, density_rate):
+    """Pass 3: Drho_i/Dt = sum_j m_j (u_i - u_j) . grad_i W_ij + D_i (gather form)."""
+    n = x.shape[0]
+    px_on = period_x > 0.0
+    py_on = period_y > 0.0
+    inv_px = 1.0 / period_x if px_on else 0.0
+    inv_py = 1.0 / period_y if py_on else 0.0
+    for i in prange(n):
+        xi = x[i]
+        yi = y[i]
+        ui = u[i]
+        vi = v[i]
+        c = cell[i]
+        iy = c // ncx
+        ix = c - iy * ncx
+        dcont = 0.0
+        rows = stencil_rows(iy, ncy, py_on)
+        for r in range(3):
+            row = rows[r]
+            if row < 0:
+                continue
+            seg = stencil_row(cell_start, row, ix, ncx, px_on)
+            for s in range(3):
+                a = np.uint64(seg[2 * s])
+                b = np.uint64(seg[2 * s + 1])
+                for j in range(a, b):
+                    dx = minimum_image(xi - x[j], period_x, inv_px)
+                    dy = minimum_image(yi - y[j], period_y, inv_py)
+                    f = wendland_c2_f(np.sqrt(dx * dx + dy * dy), inv_h, alpha)
+                    dcont += continuity_pair(mass[j], ui - u[j], vi - v[j], f, dx, dy)
+        density_rate[i] = dcont + diffusion_rate[i]

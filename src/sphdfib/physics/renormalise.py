@@ -10,6 +10,19 @@ With grad_i W_ij = F(r) (x_i - x_j) the matrix sum is -F V_j r_ij (x) r_ij: symm
 truncated (det M below ``DET_MIN``: isolated or splashing particles) L falls back to I, the plain
 gradient, as PySPH does (pysph/sph/wc/kernel_correction.py).
 
+Pass 1 also gathers the particle-shifting displacement of the delta+-SPH model (Sun, Colagrossi,
+Marrone, Antuono & Zhang 2017, CMAME 315, 25, eq. 11):
+
+    dr_i = -C_shift Ma (2h)^2 sum_j [1 + R (W_ij/W(dx))^n] grad_i W_ij V_j,   R = 0.2, n = 4
+
+Free surface (Marrone et al. 2010, JSC 2010; Sun et al. 2017, section 2.3): a fluid particle whose
+smallest eigenvalue of M is below ``LAMBDA_SURFACE`` is a surface particle; a particle with a
+surface particle (of the previous step) within 2h is near the surface and is shifted only along
+the surface, dr <- (I - n n) dr with n = -S/|S|, so that shifting cannot push particles out of
+the free surface. Walls fill the support of their neighbours and keep them off the wall. Why:
+a shift with a normal component lifted the free surface of the hydrostatic tank by 3 % and raised
+its interior pressure by 7 % of rho0 g H in 10 time units.
+
 The viscous truncation correction of method.md section 4, -C_corr 2 G^L . S, is finished here
 because it needs only pass-1 sums: on a free surface it cancels the first-order error of the
 Morris Laplacian exactly when G is renormalised.
@@ -20,10 +33,12 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from ..kernels import wendland_c2_f
+from ..kernels import wendland_c2, wendland_c2_f
 from ..neighbours import minimum_image, stencil_row, stencil_rows
 
 DET_MIN = 1.0e-2  # full support gives det M = 1; a particle with a quarter of its support ~ 0.06
+LAMBDA_SURFACE = 0.75  # smallest eigenvalue of M below which a fluid particle is on the free surface
+SHIFT_R = 0.2
 
 
 @njit(cache=True, inline="always")
@@ -39,12 +54,17 @@ def invert_renormalisation(mxx, mxy, myy):
 @njit(cache=True, parallel=True, fastmath=True)
 def renormalisation_pass(
     x, y, u_visc, v_visc, rho, vol, cell, cell_start, ncx, ncy, period_x, period_y,
-    inv_h, alpha, c_corr, renormalise_density, grad_rho_x, grad_rho_y, visc_corr_x, visc_corr_y,
+    inv_h, alpha, c_corr, renormalise_density, shift_coef, inv_w_dx, kind, surface, surface_next,
+    grad_rho_x, grad_rho_y, visc_corr_x, visc_corr_y, shift_x, shift_y,
 ):
     """Pass 1 over all particles (gather form: each i writes only its own outputs).
 
     Writes <grad rho>^L (zero when ``renormalise_density`` is False, which turns the Antuono
-    diffusion into the Molteni-Colagrossi one) and the viscous correction -c_corr 2 G^L . S.
+    diffusion into the Molteni-Colagrossi one), the viscous correction -c_corr 2 G^L . S, and the
+    shifting displacement of fluid particles (``shift_coef`` = C_shift Ma (2h)^2; 0 disables it;
+    ``inv_w_dx`` = 1/W(dx)). ``surface`` holds the free-surface flags of the previous step (read),
+    ``surface_next`` receives this step's (written): two buffers, so no thread reads what another
+    writes.
     """
     n = x.shape[0]
     px_on = period_x > 0.0
@@ -71,6 +91,9 @@ def renormalisation_pass(
         gyy = 0.0
         sx = 0.0
         sy = 0.0
+        cx = 0.0
+        cy = 0.0
+        near = 0
         rows = stencil_rows(iy, ncy, py_on)
         for r in range(3):
             row = rows[r]
@@ -85,6 +108,9 @@ def renormalisation_pass(
                     dy = minimum_image(yi - y[j], period_y, inv_py)
                     rr = np.sqrt(dx * dx + dy * dy)
                     fv = wendland_c2_f(rr, inv_h, alpha) * vol[j]
+                    wr = wendland_c2(rr, inv_h, alpha) * inv_w_dx
+                    wr2 = wr * wr
+                    tensile = SHIFT_R * wr2 * wr2
                     gwx = fv * dx  # V_j grad_i W_ij
                     gwy = fv * dy
                     mxx -= gwx * dx
@@ -101,6 +127,9 @@ def renormalisation_pass(
                     gyy += dv * gwy
                     sx += gwx
                     sy += gwy
+                    cx += tensile * gwx
+                    cy += tensile * gwy
+                    near |= surface[j] * (rr < 2.0 / inv_h)
         lxx, lxy, lyy = invert_renormalisation(mxx, mxy, myy)
         if renormalise_density:
             grad_rho_x[i] = lxx * drx + lxy * dry
@@ -115,3 +144,21 @@ def renormalisation_pass(
         glyy = gyx * lxy + gyy * lyy
         visc_corr_x[i] = -2.0 * c_corr * (glxx * sx + glxy * sy)
         visc_corr_y[i] = -2.0 * c_corr * (glyx * sx + glyy * sy)
+        # smallest eigenvalue of the symmetric M: full support when >= LAMBDA_FULL_SUPPORT
+        half_tr = 0.5 * (mxx + myy)
+        lam = half_tr - np.sqrt(max(0.0, 0.25 * (mxx - myy) ** 2 + mxy * mxy))
+        is_surface = kind[i] == 0 and lam < LAMBDA_SURFACE
+        surface_next[i] = 1 if is_surface else 0
+        dsx = -shift_coef * (sx + cx)
+        dsy = -shift_coef * (sy + cy)
+        if is_surface or near:
+            s2 = sx * sx + sy * sy
+            if s2 > 0.0:
+                proj = (dsx * sx + dsy * sy) / s2
+                dsx -= proj * sx
+                dsy -= proj * sy
+        if kind[i] != 0:
+            dsx = 0.0
+            dsy = 0.0
+        shift_x[i] = dsx
+        shift_y[i] = dsy

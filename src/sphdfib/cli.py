@@ -1,0 +1,169 @@
+"""The ``sphdfib`` command line: check, run and post-process cases.
+
+Exit codes: 0 success, 2 bad input (case file, options, run directory), 3 the run went
+unstable (diagnosis printed, checkpoint and snapshot written), 4 interrupted by a signal
+(checkpoint written; ``--resume`` continues), 1 anything unexpected.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from .case import Case, CaseError, load_case
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  help="sphdfib: delta-SPH with a direct-forcing immersed boundary.")
+err = Console(stderr=True)
+out = Console()
+
+EXIT_BAD_INPUT = 2
+EXIT_DIVERGED = 3
+EXIT_INTERRUPTED = 4
+
+#: measured full-step throughput on the 2-core reference machine (benchmarks/README.md)
+REFERENCE_THROUGHPUT = {1.5: 3.5e6, 2.0: 2.7e6}
+
+SetOption = Annotated[Optional[list[str]], typer.Option(
+    "--set", help="override a case field: section.key=value (TOML value syntax); repeatable")]
+
+
+def _fail(message: str, code: int = EXIT_BAD_INPUT) -> None:
+    for line in str(message).splitlines():
+        err.print(f"[bold red]error:[/] {line}", highlight=False, soft_wrap=True)
+    raise typer.Exit(code)
+
+
+def _load(case_file: Path, overrides: list[str] | None) -> Case:
+    try:
+        return load_case(case_file, overrides or [])
+    except CaseError as exc:
+        _fail(str(exc))
+
+
+def _setup_logging(verbose: bool) -> None:
+    logging.basicConfig(level=logging.DEBUG if verbose else logging.INFO,
+                        format="%(asctime)s %(levelname)s %(message)s", datefmt="%H:%M:%S", stream=sys.stderr)
+
+
+def estimate(case: Case) -> dict[str, float]:
+    """Particle counts, memory and run-time estimate of a case (builds the particles)."""
+    from .geometry import build_particles
+
+    try:
+        ps = build_particles(case)
+    except (CaseError, ValueError) as exc:
+        _fail(str(exc))
+    rate = REFERENCE_THROUGHPUT[min(REFERENCE_THROUGHPUT, key=lambda k: abs(k - case.numerics.h_over_dx))]
+    rate *= (2.0 / case.numerics.h_over_dx) ** 2 if case.numerics.h_over_dx > 2.0 else 1.0
+    return {"fluid": ps.count(0), "wall": ps.count(1), "body": ps.count(2), "total": ps.n,
+            "memory_mb": ps.nbytes() / 2**20, "particle_steps": ps.n * case.n_steps,
+            "seconds": ps.n * case.n_steps / rate}
+
+
+@app.command()
+def check(case_file: Annotated[Path, typer.Argument(help="case file (TOML)")], set_: SetOption = None):
+    """Validate a case and print what it implies: particles, h, c0, dt, steps, memory, time."""
+    case = _load(case_file, set_)
+    est = estimate(case)
+    out.print(case.to_toml(), highlight=False, markup=False)
+    t = Table(title=f"{case.case.name}: derived quantities", show_header=False)
+    rows = [
+        ("particles (fluid / wall / body)", f"{est['fluid']} / {est['wall']} / {est['body']} = {est['total']}"),
+        ("spacing dx, h (h/dx)", f"{case.dx:g}, {case.h:g} ({case.numerics.h_over_dx:g})"),
+        ("wall layers", f"{case.wall_layers}"),
+        ("viscosity nu", f"{case.nu:.6g}"),
+        ("sound speed c0", f"{case.c0:.6g}"),
+        ("time step dt", f"{case.dt:.6g}" + (" (adaptive start)" if case.numerics.adaptive_time_step else "")),
+        ("steps to t_end", f"{case.n_steps} (t_end = {case.time.end:g})"),
+        ("memory (particle arrays)", f"{est['memory_mb']:.1f} MiB"),
+        ("estimated run time", f"{est['seconds'] / 60:.1f} min at ~{est['particle_steps'] / max(est['seconds'], 1e-9):.2g} particle-steps/s"),
+    ]
+    for k, v in rows:
+        t.add_row(k, v)
+    out.print(t)
+
+
+@app.command()
+def run(
+    case_file: Annotated[Path, typer.Argument(help="case file (TOML)")],
+    out_dir: Annotated[Path, typer.Option("--out", "-o", help="run directory to write")],
+    set_: SetOption = None,
+    resume: Annotated[bool, typer.Option("--resume", help="continue the run in --out from its latest checkpoint")] = False,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help="replace an existing run directory")] = False,
+    threads: Annotated[Optional[int], typer.Option("--threads", min=1, help="numba threads (default: all cores)")] = None,
+    post: Annotated[bool, typer.Option("--post/--no-post", help="make the figures and summary.json at the end")] = True,
+    verbose: Annotated[bool, typer.Option("--verbose", "-v")] = False,
+):
+    """Run a case into a run directory (case.toml, timeseries.csv, particles, checkpoints)."""
+    _setup_logging(verbose)
+    case = _load(case_file, set_)
+    if resume and overwrite:
+        _fail("--resume and --overwrite exclude each other")
+    from .geometry import build_particles
+
+    try:
+        build_particles(case)
+    except (CaseError, ValueError) as exc:
+        _fail(str(exc))
+    if threads is not None:
+        import numba
+
+        if threads > numba.config.NUMBA_NUM_THREADS:
+            _fail(f"--threads {threads}: at most {numba.config.NUMBA_NUM_THREADS} on this machine")
+        numba.set_num_threads(threads)
+    from .rundir import RunDirectoryError
+    from .runner import RunInterrupted, run_case
+    from .simulation import SimulationDiverged
+
+    try:
+        result = run_case(case, out_dir, resume=resume, overwrite=overwrite)
+    except RunDirectoryError as exc:
+        _fail(str(exc))
+    except SimulationDiverged as exc:
+        _fail(f"the run went unstable: {exc.diagnosis}\n"
+              f"a checkpoint and a particle snapshot were written to {out_dir}", EXIT_DIVERGED)
+    except RunInterrupted as exc:
+        _fail(f"{exc}; a checkpoint was written: continue with --resume", EXIT_INTERRUPTED)
+    except OSError as exc:
+        _fail(f"{out_dir}: writing the run failed: {exc.strerror or exc}", EXIT_BAD_INPUT)
+    out.print(f"[green]finished[/] {result.steps} steps to t = {result.t:.6g} in {result.wall_seconds:.1f} s "
+              f"({result.particle_steps_per_second:.3g} particle-steps/s): {result.path}")
+    if post:
+        _post(result.path, None)
+
+
+def _post(run_dir: Path, data_dir: Path | None) -> None:
+    from .post.report import post_process
+
+    summary = post_process(run_dir, data_dir=data_dir)
+    for name, metric in summary.get("validation", {}).items():
+        if isinstance(metric, dict) and "value" in metric:
+            flag = "[green]pass[/]" if metric.get("pass") else "[red]FAIL[/]"
+            out.print(f"  {name}: {metric['value']:.4g} (tolerance {metric.get('tolerance', float('nan')):.3g}) {flag}")
+    out.print(f"figures and summary.json in {run_dir}")
+
+
+@app.command()
+def post(
+    run_dir: Annotated[Path, typer.Argument(help="a finished run directory")],
+    data_dir: Annotated[Optional[Path], typer.Option("--data-dir", help="reference data folder")] = None,
+):
+    """Make the figures and summary.json of a run."""
+    from .rundir import RunDirectoryError, open_run
+
+    try:
+        open_run(run_dir)
+    except RunDirectoryError as exc:
+        _fail(str(exc))
+    _post(run_dir, data_dir)
+
+
+def main() -> None:  # pragma: no cover
+    app()

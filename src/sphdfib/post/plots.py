@@ -1,0 +1,286 @@
+"""Report figures (PNG, 150 dpi) of a run: time series, particles, streamlines and vorticity,
+and the comparisons with the reference solutions.
+
+Figures are drawn on :class:`matplotlib.figure.Figure` objects with the Agg canvas, never
+through ``pyplot``: no global backend is selected, no window opens, nothing is kept alive
+after a figure is saved. Quantities are non-dimensional as in the case file (rho0 = 1,
+lengths in units of the reference length, velocities of the reference velocity) and the axis
+labels say how each is normalised. Every function returns the path it wrote.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+__all__ = [
+    "DPI",
+    "plot_cavity_centrelines",
+    "plot_channel_profiles",
+    "plot_hydrostatic_pressure",
+    "plot_particles",
+    "plot_streamlines",
+    "plot_taylor_green_decay",
+    "plot_timeseries",
+]
+
+DPI = 150
+WALL_GREY = "0.6"
+
+
+def _figure(width: float, height: float) -> Figure:
+    fig = Figure(figsize=(width, height), dpi=DPI)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _save(fig: Figure, path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI)
+    fig.clear()
+    return path
+
+
+def _panel_size(bounds: Sequence[float], max_width: float = 6.5, max_height: float = 5.5,
+                min_side: float = 1.5) -> tuple[float, float]:
+    """(width, height) in inches of an equal-aspect data panel fitting max_width x max_height."""
+    x0, x1, y0, y1 = bounds
+    ratio = (y1 - y0) / max(x1 - x0, 1e-300)
+    width = min(max_width, max_height / ratio)
+    height = width * ratio
+    return max(width, min_side), max(height, min_side)
+
+
+# ---------------------------------------------------------------------------- time series
+def plot_timeseries(ts: dict[str, np.ndarray], path: str | Path, case_name: str, *,
+                    reference_velocity: float = 1.0) -> Path:
+    """Max speed, kinetic energy and density error against time, three stacked panels."""
+    t = np.asarray(ts["t"], dtype=float)
+    fig = _figure(6.4, 7.0)
+    axes = fig.subplots(3, 1, sharex=True)
+    rows = [
+        ("max_speed", r"max $|\mathbf{u}|$ / $U_{ref}$", 1.0 / reference_velocity, "C0"),
+        ("kinetic_energy", r"kinetic energy $\frac{1}{2}\sum m |\mathbf{u}|^2$", 1.0, "C1"),
+        ("density_error", r"max $|\rho - \rho_0|$ / $\rho_0$", 1.0, "C3"),
+    ]
+    for ax, (key, label, scale, colour) in zip(axes, rows):
+        if key in ts:
+            ax.plot(t, np.asarray(ts[key], dtype=float) * scale, color=colour, lw=1.2, label=key.replace("_", " "))
+            ax.legend(loc="best", fontsize=8)
+        else:
+            ax.text(0.5, 0.5, f"no column '{key}'", transform=ax.transAxes, ha="center", va="center")
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+        ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 4))
+    axes[-1].set_xlabel("time t (non-dimensional)")
+    axes[0].set_title(f"{case_name}: time series of the fluid diagnostics")
+    return _save(fig, path)
+
+
+# ---------------------------------------------------------------------------- particles
+def plot_particles(points, velocity, kind, path: str | Path, case_name: str, t: float, *,
+                   dx: float | None = None, bounds: Sequence[float] | None = None,
+                   reference_velocity: float = 1.0) -> Path:
+    """Particles coloured by speed |u| / U_ref (fluid), walls in grey, bodies in dark grey."""
+    pts = np.asarray(points, dtype=float)
+    vel = np.asarray(velocity, dtype=float)
+    kind = np.asarray(kind).ravel()
+    speed = np.hypot(vel[:, 0], vel[:, 1]) / reference_velocity
+    if bounds is None:
+        bounds = (pts[:, 0].min(), pts[:, 0].max(), pts[:, 1].min(), pts[:, 1].max())
+    pw, ph = _panel_size(bounds)
+    fig = _figure(pw + 2.2, ph + 1.5)
+    ax = fig.add_subplot()
+    span = max(bounds[1] - bounds[0], 1e-300)
+    if dx is None:
+        dx = span / max(np.sqrt(pts.shape[0]), 1.0)
+    dx_points = pw * 72.0 * dx / span
+    size = float(np.clip((0.9 * dx_points) ** 2, 0.05, 40.0))
+    fluid = kind == 0
+    for k, colour, label in ((1, WALL_GREY, "wall"), (2, "0.3", "body")):
+        sel = kind == k
+        if sel.any():
+            ax.scatter(pts[sel, 0], pts[sel, 1], s=size, c=colour, marker="s", linewidths=0, label=label)
+    if fluid.any():
+        sc = ax.scatter(pts[fluid, 0], pts[fluid, 1], s=size, c=speed[fluid], cmap="viridis", marker="o",
+                        linewidths=0, vmin=0.0, label="fluid")
+        fig.colorbar(sc, ax=ax, label=r"$|\mathbf{u}|$ / $U_{ref}$", shrink=0.8)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x / L_ref")
+    ax.set_ylabel("y / L_ref")
+    ax.set_title(f"{case_name}: particles at t = {t:.4g}")
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=len(handles),
+                  fontsize=8, markerscale=max(1.0, 6.0 / np.sqrt(size)), frameon=False)
+    return _save(fig, path)
+
+
+# ---------------------------------------------------------------------------- streamlines
+def plot_streamlines(x, y, u, v, path: str | Path, case_name: str, t: float, *,
+                     omega: np.ndarray | None = None, reference_velocity: float = 1.0,
+                     reference_length: float = 1.0) -> Path:
+    """Two panels: streamlines of the gridded velocity coloured by speed, vorticity contours.
+
+    ``u``, ``v`` (and ``omega``) have shape (ny, nx) on the axes ``x`` (nx,), ``y`` (ny,);
+    NaN marks cells outside the fluid. Vorticity is shown as omega L_ref / U_ref.
+    """
+    from .fields import vorticity
+
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    u = np.asarray(u, dtype=float)
+    v = np.asarray(v, dtype=float)
+    if omega is None:
+        omega = vorticity(x, y, u, v)
+    omega = omega * reference_length / reference_velocity
+    speed = np.hypot(u, v) / reference_velocity
+    bounds = (x[0], x[-1], y[0], y[-1])
+    pw, ph = _panel_size(bounds, max_width=4.8, max_height=4.8)
+    fig = _figure(2.0 * (pw + 1.9), ph + 1.2)
+    ax1, ax2 = fig.subplots(1, 2, sharey=True)
+    valid = np.isfinite(u) & np.isfinite(v)
+    um = np.ma.array(np.where(valid, u, 0.0), mask=~valid)
+    vm = np.ma.array(np.where(valid, v, 0.0), mask=~valid)
+    sm = np.ma.array(np.where(valid, speed, 0.0), mask=~valid)
+    if valid.any() and np.nanmax(speed) > 0:
+        strm = ax1.streamplot(x, y, um, vm, color=sm, cmap="viridis", density=1.4, linewidth=0.8,
+                              arrowsize=0.8)
+        fig.colorbar(strm.lines, ax=ax1, label=r"$|\mathbf{u}|$ / $U_{ref}$", shrink=0.85)
+    else:
+        ax1.text(0.5, 0.5, "fluid at rest", transform=ax1.transAxes, ha="center", va="center")
+    ax1.set_title(f"{case_name}: streamlines, t = {t:.4g}")
+    finite = omega[np.isfinite(omega)]
+    if finite.size and np.max(np.abs(finite)) > 0:
+        vmax = float(np.percentile(np.abs(finite), 99.0)) or float(np.max(np.abs(finite)))
+        from matplotlib.ticker import MaxNLocator
+
+        levels = MaxNLocator(20, symmetric=True).tick_values(-vmax, vmax)  # round, symmetric levels
+        cf = ax2.contourf(x, y, np.clip(omega, -vmax, vmax), levels=levels, cmap="RdBu_r", extend="both")
+        ax2.contour(x, y, omega, levels=levels[::2], colors="k", linewidths=0.4)
+        fig.colorbar(cf, ax=ax2, label=r"vorticity $\omega_z L_{ref} / U_{ref}$", shrink=0.85)
+    else:
+        ax2.text(0.5, 0.5, "no vorticity", transform=ax2.transAxes, ha="center", va="center")
+    ax2.set_title(f"{case_name}: vorticity contours, t = {t:.4g}")
+    for ax in (ax1, ax2):
+        ax.set_xlim(bounds[0], bounds[1])
+        ax.set_ylim(bounds[2], bounds[3])
+        ax.set_aspect("equal")
+        ax.set_xlabel("x / L_ref")
+    ax1.set_ylabel("y / L_ref")
+    return _save(fig, path)
+
+
+# ---------------------------------------------------------------------------- cavity
+def plot_cavity_centrelines(profile: dict, path: str | Path, case_name: str, t: float, *,
+                            ghia: dict | None = None, re: float | None = None) -> Path:
+    """u(y) on x = 0.5 and v(x) on y = 0.5 (lid-speed units) against Ghia et al. (1982)."""
+    fig = _figure(11.0, 5.0)
+    ax1, ax2 = fig.subplots(1, 2)
+    re_txt = f", Re = {re:.4g}" if re is not None else ""
+    ax1.plot(profile["u"], profile["y"], "C0-", lw=1.5, label=f"SPH, t = {t:.4g}")
+    ax2.plot(profile["x"], profile["v"], "C0-", lw=1.5, label=f"SPH, t = {t:.4g}")
+    if ghia is not None:
+        ax1.plot(ghia["u"], ghia["y"], "ks", mfc="none", ms=5, label="Ghia et al. (1982)")
+        ax2.plot(ghia["x"], ghia["v"], "ks", mfc="none", ms=5, label="Ghia et al. (1982)")
+    ax1.set_xlabel(r"$u / U_{lid}$")
+    ax1.set_ylabel("y / side")
+    ax1.set_ylim(0.0, 1.0)
+    ax1.set_title("u on the vertical centreline x = 0.5")
+    ax2.set_xlabel("x / side")
+    ax2.set_ylabel(r"$v / U_{lid}$")
+    ax2.set_xlim(0.0, 1.0)
+    ax2.set_title("v on the horizontal centreline y = 0.5")
+    fig.suptitle(f"{case_name}: lid-driven cavity centreline velocities{re_txt}, t = {t:.4g}")
+    for ax in (ax1, ax2):
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    return _save(fig, path)
+
+
+# ---------------------------------------------------------------------------- channel flows
+def plot_channel_profiles(snapshots: Sequence[tuple[float, np.ndarray, np.ndarray]],
+                          analytic: Callable[[np.ndarray, float], np.ndarray], width: float,
+                          path: str | Path, case_name: str, *, u_ref: float = 1.0,
+                          reference_name: str = "analytic") -> Path:
+    """u(y) of the fluid particles at each snapshot (dots) against the start-up series (lines).
+
+    ``snapshots``: (t, y, u) per snapshot; ``analytic(y, t)`` the series; velocities are shown
+    as u / u_ref (the steady maximum) and heights as y / width.
+    """
+    from matplotlib import colormaps
+
+    fig = _figure(6.4, 5.2)
+    ax = fig.add_subplot()
+    cmap = colormaps["viridis"]
+    yy = np.linspace(0.0, width, 201)
+    n = max(len(snapshots), 1)
+    for k, (t, y, u) in enumerate(snapshots):
+        colour = cmap(0.1 + 0.8 * k / max(n - 1, 1))
+        ax.plot(analytic(yy, t) / u_ref, yy / width, "-", color=colour, lw=1.0, alpha=0.8, label=f"t = {t:.4g}")
+        ax.plot(np.asarray(u) / u_ref, np.asarray(y) / width, "o", color=colour, ms=3.0, mfc="none", mew=0.6)
+    ax.plot([], [], "ko", ms=3.0, mfc="none", mew=0.6, label="SPH fluid particles")
+    ax.plot([], [], "k-", lw=1.0, label=reference_name)
+    ax.set_xlabel(r"$u / u_{max}$ (steady maximum)")
+    ax.set_ylabel("y / channel width")
+    ax.set_ylim(0.0, 1.0)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    ax.set_title(f"{case_name}: u(y) against the {reference_name}", fontsize=10)
+    return _save(fig, path)
+
+
+# ---------------------------------------------------------------------------- Taylor-Green
+def plot_taylor_green_decay(t, max_speed, path: str | Path, case_name: str, *, rate: float,
+                            amplitude: float = 1.0, fitted_rate: float | None = None,
+                            fitted_amplitude: float | None = None) -> Path:
+    """max |u| / U against t on a log axis, with exp(-8 pi^2 nu t / L^2) and the fitted decay."""
+    t = np.asarray(t, dtype=float)
+    ms = np.asarray(max_speed, dtype=float)
+    fig = _figure(6.4, 4.8)
+    ax = fig.add_subplot()
+    ok = np.isfinite(ms) & (ms > 0)
+    ax.semilogy(t[ok], ms[ok] / amplitude, "C0-", lw=1.5, label="SPH max |u|")
+    tt = np.linspace(t.min() if t.size else 0.0, t.max() if t.size else 1.0, 200)
+    ax.semilogy(tt, np.exp(-rate * tt), "k--", lw=1.2,
+                label=rf"analytic $e^{{-8\pi^2\nu t/L^2}}$, rate {rate:.4g}")
+    if fitted_rate is not None and np.isfinite(fitted_rate):
+        a0 = fitted_amplitude if fitted_amplitude is not None else amplitude
+        ax.semilogy(tt, a0 / amplitude * np.exp(-fitted_rate * tt), "C3:", lw=1.2,
+                    label=f"least-squares fit, rate {fitted_rate:.4g}")
+    ax.set_xlabel("time t (non-dimensional)")
+    ax.set_ylabel(r"max $|\mathbf{u}|$ / U")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    ax.set_title(f"{case_name}: Taylor-Green decay of the maximum speed")
+    return _save(fig, path)
+
+
+# ---------------------------------------------------------------------------- hydrostatic
+def plot_hydrostatic_pressure(y, p, depth: float, g: float, path: str | Path, case_name: str, t: float,
+                              *, interior: np.ndarray | None = None) -> Path:
+    """Particle pressure p / (rho0 g H) against height y / H, with p = rho0 g (H - y)."""
+    y = np.asarray(y, dtype=float)
+    p = np.asarray(p, dtype=float)
+    scale = g * depth
+    fig = _figure(6.0, 5.2)
+    ax = fig.add_subplot()
+    if interior is None:
+        interior = np.ones(y.size, dtype=bool)
+    ax.plot(p[~interior] / scale, y[~interior] / depth, ".", color=WALL_GREY, ms=2.5,
+            label="fluid particles near walls or surface")
+    ax.plot(p[interior] / scale, y[interior] / depth, "C0.", ms=2.5, label="interior fluid particles")
+    yy = np.linspace(0.0, depth, 50)
+    ax.plot((depth - yy) / depth, yy / depth, "k-", lw=1.3, label=r"$p = \rho_0 g (H - y)$")
+    ax.set_xlabel(r"pressure $p / (\rho_0 g H)$")
+    ax.set_ylabel("height y / H (H: water depth)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    ax.set_title(f"{case_name}: hydrostatic pressure at t = {t:.4g}")
+    return _save(fig, path)
