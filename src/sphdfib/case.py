@@ -251,8 +251,10 @@ class Case(_Model):
 
 # -------------------------------------------------------------------- loading
 def _format_error(err: dict[str, Any]) -> str:
-    loc = ".".join(str(p) for p in err["loc"] if p != "__root__") or "(case)"
+    loc = ".".join(str(p) for p in err["loc"] if p != "__root__")
     msg = err["msg"].removeprefix("Value error, ")
+    if not loc:  # a cross-field check: its message names the fields itself
+        return msg
     if err["type"] == "extra_forbidden":
         return f"{loc}: unknown key (check the spelling; allowed keys are documented in the case reference)"
     if err["type"] == "missing":

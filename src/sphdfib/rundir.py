@@ -188,10 +188,13 @@ class RunDirectory:
     def finish(self, sim: Simulation, status: str = "finished", error: str | None = None) -> None:
         """Final row, snapshot and checkpoint; close the writers; record the end in provenance.json."""
         try:
-            if self._last_row_step != sim.step:
-                self.write_timeseries(sim)
-            if self._last_snapshot_step != sim.step:
-                self.write_particles(sim)
+            # An interrupted run only checkpoints, so that its resumption writes exactly the rows
+            # and snapshots of an uninterrupted run; a finished or diverged run ends its record.
+            if status != "interrupted":
+                if self._last_row_step != sim.step:
+                    self.write_timeseries(sim)
+                if self._last_snapshot_step != sim.step:
+                    self.write_particles(sim)
             self.write_checkpoint(sim)
         finally:
             for w in (self.timeseries, self.particles):

@@ -72,7 +72,8 @@ class Simulation:
     def add_callback(self, func, *, steps: int = 0, interval: float = 0.0, name: str = "") -> Callback:
         if (steps > 0) == (interval > 0):
             raise ValueError("a callback needs exactly one of steps > 0 or interval > 0")
-        cb = Callback(Schedule(steps=steps, interval=interval, next_time=self.t), func, name)
+        # interval schedules are aligned to multiples of the interval from t = 0, also on resume
+        cb = Callback(Schedule(steps=steps, interval=interval, next_time=0.0), func, name)
         self.callbacks.append(cb)
         return cb
 

@@ -1,0 +1,5 @@
+"""``python -m sphdfib`` runs the command line."""
+
+from .cli import app
+
+app()

@@ -1,0 +1,126 @@
+"""Short physics runs against analytic solutions (method.md section 10), with the stated tolerances."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sphdfib import analytic
+from sphdfib.case import load_case
+from sphdfib.particles import FLUID
+from sphdfib.simulation import Simulation
+
+CASES = Path(__file__).resolve().parents[1] / "cases"
+
+
+def _advance_to(sim: Simulation, t: float) -> None:
+    while sim.t < t - 1e-9:
+        sim.advance()
+
+
+@pytest.mark.parametrize("name, solution", [
+    ("poiseuille", lambda c, y, t: analytic.poiseuille_startup(y, t, 1.0, c.fluid.body_force[0], c.nu)),
+    ("couette", lambda c, y, t: analytic.couette_startup(y, t, 1.0, 1.0, c.nu)),
+])
+def test_channel_startup_within_2_percent_at_three_times(name, solution):
+    """L-inf error < 2 % of the steady u_max at t = 0.2, 0.5, 2 (nu t/L^2 = 0.02, 0.05, 0.2).
+    Measured (dx = 1/40, h/dx = 2): Poiseuille 0.25/0.29/0.38 %, Couette 0.25/0.16/0.07 %."""
+    case = load_case(CASES / f"{name}.toml")
+    sim = Simulation(case)
+    for t in (0.2, 0.5, 2.0):
+        _advance_to(sim, t)
+        ps = sim.ps
+        fluid = ps.kind == FLUID
+        exact = solution(case, ps.y[fluid], sim.t)
+        err = np.abs(ps.u[fluid] - exact).max()
+        assert err < 0.02, f"{name} t = {sim.t:.3g}: L-inf error {err:.4f} of u_max"
+        assert np.abs(ps.v[fluid]).max() < 1e-3
+
+
+def test_channel_with_plain_forced_walls_slips():
+    """Why the default wall model is Adami's: plain forced walls give a slip of about dx/2."""
+    case = load_case(CASES / "poiseuille.toml", ["numerics.wall_model=forced", "time.end=2.0"])
+    sim = Simulation(case)
+    _advance_to(sim, 2.0)
+    ps = sim.ps
+    fluid = ps.kind == FLUID
+    exact = analytic.poiseuille_startup(ps.y[fluid], sim.t, 1.0, case.fluid.body_force[0], case.nu)
+    assert np.abs(ps.u[fluid] - exact).max() > 0.04
+
+
+def test_taylor_green_decay_rate_and_l1_error():
+    """Decay rate of |u|max within 5 % and L1 error < 5 % at t = 1 (measured -0.8 %, 0.6 %)."""
+    case = load_case(CASES / "taylor_green.toml")
+    sim = Simulation(case)
+    t, umax = [], []
+    while not sim.finished:
+        sim.advance()
+        if sim.step % 10 == 0:
+            t.append(sim.t)
+            umax.append(np.hypot(sim.ps.u, sim.ps.v).max())
+    rate = -np.polyfit(t, np.log(umax), 1)[0]
+    exact = analytic.taylor_green_decay_rate(case.domain.length, case.nu)
+    assert abs(rate / exact - 1) < 0.05
+    ps = sim.ps
+    u, v, _ = analytic.taylor_green(ps.x, ps.y, sim.t, 1.0, 1.0, case.nu)
+    l1 = np.mean(np.hypot(ps.u - u, ps.v - v)) / np.mean(np.hypot(u, v))
+    assert l1 < 0.05
+
+
+def test_taylor_green_without_shifting_is_worse():
+    """Shifting is on by default because without it the vortex decays twice too fast here."""
+    case = load_case(CASES / "taylor_green.toml", ["numerics.shifting=0", "time.end=0.8"])
+    sim = Simulation(case)
+    sim.run()
+    exact = np.exp(-analytic.taylor_green_decay_rate(1.0, case.nu) * sim.t)
+    assert np.hypot(sim.ps.u, sim.ps.v).max() < 0.8 * exact
+
+
+def test_hydrostatic_tank_pressure_and_velocity():
+    """Interior pressure within 2 % of rho0 g H, |u| < 1 % sqrt(g H) at t = 5 (measured 0.5 %, 0.6 %)."""
+    case = load_case(CASES / "hydrostatic_tank.toml")
+    sim = Simulation(case)
+    sim.run()
+    ps = sim.ps
+    sim.scheme.update_pressure(ps)
+    fluid = ps.kind == FLUID
+    h, depth, g = case.h, case.water_depth, case.g_magnitude
+    inner = fluid & (ps.y > 3 * h) & (ps.y < depth - 3 * h) & (ps.x > 3 * h) & (ps.x < case.domain.length - 3 * h)
+    err = np.abs(ps.p - analytic.hydrostatic_pressure(ps.y, depth, g))[inner].max() / (g * depth)
+    assert err < 0.02
+    assert np.hypot(ps.u, ps.v)[fluid].max() < 0.01 * np.sqrt(g * depth)
+    # nothing leaks through the walls
+    assert ps.x[fluid].min() > 0 and ps.x[fluid].max() < case.domain.length and ps.y[fluid].min() > 0
+
+
+def test_mass_and_momentum_conserved_in_periodic_flow():
+    case = load_case(CASES / "taylor_green.toml", ["time.end=0.1"])
+    sim = Simulation(case)
+    ps = sim.ps
+    mass0 = ps.mass.sum()
+    sim.run()
+    assert ps.mass.sum() == mass0
+    assert abs(np.sum(sim.ps.mass * sim.ps.u)) < 1e-10 and abs(np.sum(sim.ps.mass * sim.ps.v)) < 1e-10
+
+
+def test_same_thread_count_gives_identical_results_and_thread_count_does_not_matter():
+    import numba
+
+    def run(threads):
+        numba.set_num_threads(threads)
+        try:
+            sim = Simulation(load_case(CASES / "taylor_green.toml", ["time.end=0.02"]))
+            sim.run()
+            k = sim.ps.in_id_order()
+            return sim.ps.x[k].copy(), sim.ps.u[k].copy(), sim.ps.rho[k].copy()
+        finally:
+            numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+
+    a, b = run(2), run(2)
+    for p, q in zip(a, b):
+        np.testing.assert_array_equal(p, q)
+    c = run(1)
+    for p, q in zip(a, c):  # gather form, no atomics: independent of the thread count
+        np.testing.assert_array_equal(p, q)
