@@ -9,7 +9,7 @@ import math
 
 from numba import njit, prange
 
-from .particles import FLUID
+from .particles import FLUID, WALL
 
 
 @njit(cache=True, parallel=True, fastmath=True)
@@ -80,3 +80,23 @@ def fluid_extremes(u, v, ax, ay, rho, kind):
             amax = max(amax, math.sqrt(ax[i] * ax[i] + ay[i] * ay[i]))
             drho = max(drho, abs(rho[i] - 1.0))
     return umax, amax, drho
+
+
+@njit(cache=True, parallel=True)
+def continuity_velocity(kind, u, v, u_visc, v_visc, u_cont, v_cont):
+    """Velocity seen by the continuity term: u for fluid and forced particles, the extrapolated
+    (mirrored) velocity 2 u_wall - u~ for Adami walls.
+
+    Why: with the prescribed wall velocity, a lid sliding away from a corner makes the SPH
+    divergence of the corner particle positive, its density and pressure drop, and the suction
+    pulls it into the corner (Re = 1000 cavity: a particle escaped through the top-left corner at
+    t = 0.95). The mirrored velocity doubles the normal approach velocity and makes the tangential
+    sliding symmetric, as a ghost-particle wall would (Adami et al. 2012 use it for the viscous term).
+    """
+    for i in prange(kind.shape[0]):
+        if kind[i] == WALL:
+            u_cont[i] = u_visc[i]
+            v_cont[i] = v_visc[i]
+        else:
+            u_cont[i] = u[i]
+            v_cont[i] = v[i]

@@ -22,7 +22,7 @@ STATE_INT = ("id", "kind", "body", "surface")
 #: per-step work arrays, recomputed every step
 WORK_FLOAT = (
     "p", "pterm", "vol", "grad_rho_x", "grad_rho_y", "visc_corr_x", "visc_corr_y",
-    "density_rate", "diffusion_rate", "ax", "ay", "fvx", "fvy", "u_visc", "v_visc", "shift_x", "shift_y",
+    "density_rate", "diffusion_rate", "ax", "ay", "fvx", "fvy", "u_visc", "v_visc", "u_cont", "v_cont", "shift_x", "shift_y",
 )
 
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 from .case import Case
 from .geometry import WALL_SIDES, cell_grid
-from .integrate import predict_and_force, update_density_and_drift
+from .integrate import continuity_velocity, predict_and_force, update_density_and_drift
 from .kernels import kernel_alpha, wendland_c2
 from .neighbours import CellGrid
 from .particles import WALL, ParticleSet
@@ -135,7 +135,12 @@ class DeltaSPHScheme:
         predict_and_force(ps.u, ps.v, ps.ax, ps.ay, ps.eta, ps.us, ps.vs, ps.fvx, ps.fvy, dt)
         if timer.enabled:
             t0 = timer.mark("forcing", t0)
-        continuity_pass(ps.x, ps.y, ps.u, ps.v, ps.mass, ps.cell, ps.cell_start, g.ncx, g.ncy,
+        if self.adami_walls:
+            continuity_velocity(ps.kind, ps.u, ps.v, ps.u_visc, ps.v_visc, ps.u_cont, ps.v_cont)
+            uc, vc = ps.u_cont, ps.v_cont
+        else:
+            uc, vc = ps.u, ps.v
+        continuity_pass(ps.x, ps.y, uc, vc, ps.mass, ps.cell, ps.cell_start, g.ncx, g.ncy,
                         g.period_x, g.period_y, self.inv_h, self.alpha, ps.diffusion_rate, ps.density_rate)
         if timer.enabled:
             t0 = timer.mark("pass3", t0)

@@ -1,0 +1,77 @@
+"""Lid-driven cavity against Ghia, Ghia & Shin (1982): runs, compares, records.
+
+    python validation/cavity/compare.py                       # Re 100 and 1000 at dx = 1/50, 1/100
+    python validation/cavity/compare.py --re 1000 --spacing 0.005 --end 40
+
+Each (Re, dx) runs `cases/cavity_re<Re>.toml` with `--set numerics.spacing=dx` into
+`validation/cavity/runs/re<Re>_dx<dx>/` (a finished run is reused, an interrupted one resumed),
+is post-processed by `sphdfib post` (RMS over Ghia's interior table points), and the numbers go
+to `results.json` and the figures of the finest run per Re to `figures/`. Reference data are read
+from `--data-dir` (default ../shared/data beside the checkout, else the copy shipped in sphdfib).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+from pathlib import Path
+
+from sphdfib import load_case, open_run, run
+from sphdfib.post.report import post_process
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[1]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--re", nargs="+", type=int, default=[100, 1000])
+    ap.add_argument("--spacing", nargs="+", type=float, default=[0.02, 0.01])
+    ap.add_argument("--end", type=float, default=None, help="end time (default: the case's)")
+    ap.add_argument("--out", type=Path, default=HERE / "runs")
+    ap.add_argument("--data-dir", type=Path, default=ROOT.parent / "shared" / "data")
+    args = ap.parse_args()
+    results_path = HERE / "results.json"
+    results = json.loads(results_path.read_text()) if results_path.exists() else {}
+    data_dir = args.data_dir if args.data_dir.is_dir() else None
+    for re in args.re:
+        for dx in sorted(args.spacing, reverse=True):
+            overrides = [f"numerics.spacing={dx!r}"] + ([f"time.end={args.end!r}"] if args.end else [])
+            case = load_case(ROOT / "cases" / f"cavity_re{re}.toml", overrides)
+            out = args.out / f"re{re}_dx{dx:g}"
+            status = _status(out)
+            if status != "finished":
+                print(f"Re = {re}, dx = {dx:g}: {case.n_steps} steps ({'resuming' if status else 'new'})", flush=True)
+                run(case, out, resume=status is not None, progress=False)
+            summary = post_process(out, data_dir=data_dir)
+            prov = open_run(out).provenance
+            v = summary["validation"]
+            results[f"re{re}_dx{dx:g}"] = {
+                "re": re, "spacing": dx, "h_over_dx": case.numerics.h_over_dx, "t_end": case.time.end,
+                "particles": prov["particles"], "steps": prov["steps"], "wall_seconds": prov["wall_seconds"],
+                "u_rms": v["u_rms"]["value"], "v_rms": v["v_rms"]["value"],
+                "u_max_error": summary["details"]["ghia1982"]["u_max_error"],
+                "v_max_error": summary["details"]["ghia1982"]["v_max_error"],
+                "ke_change_last_10pct": summary["details"]["ghia1982"].get("kinetic_energy_change_last_10pct"),
+                "tolerance": v["u_rms"]["tolerance"], "pass": bool(v["u_rms"]["pass"] and v["v_rms"]["pass"]),
+            }
+            print(json.dumps(results[f"re{re}_dx{dx:g}"]), flush=True)
+            results_path.write_text(json.dumps(results, indent=2) + "\n")
+        finest = args.out / f"re{re}_dx{min(args.spacing):g}"
+        (HERE / "figures").mkdir(exist_ok=True)
+        for name in ("cavity_centrelines", "streamlines"):
+            src = finest / "figures" / f"{name}.png"
+            if src.exists():
+                shutil.copy(src, HERE / "figures" / f"re{re}_{name}.png")
+
+
+def _status(out: Path) -> str | None:
+    try:
+        return open_run(out).provenance.get("status")
+    except Exception:
+        return None
+
+
+if __name__ == "__main__":
+    main()
