@@ -196,3 +196,15 @@ def test_slide_literal_viscous_constant_is_four_times_too_small(lattice):
         pi_ij = np.where(r2 > 0, (u - u[i]) * (-dx) / r2, 0.0)  # (u_j - u_i) . x_ji / r^2
     literal = np.sum(4 * lat.dx**2 / 2.0 * pi_ij * f * dx)  # x component of pi_ij grad_i W_ij
     assert literal == pytest.approx(0.48, abs=0.02)
+
+
+def test_fourtakas_variant_is_zero_for_hydrostatic_density_without_renormalisation(lattice):
+    """Fourtakas et al. (2019) subtract rho0 g (z_j - z_i)/c0^2 instead of renormalising."""
+    lat = lattice(n=24, dx=0.1, h_over_dx=2.0)
+    ps, c0, g = lat.ps, 10.0, 1.0
+    ps.rho[:] = 1.0 + g * (lat.L - ps.y) / c0**2
+    ps.mass[:] = lat.dx**2 * ps.rho
+    lat.passes(c0=c0, delta=1.0, renormalise=False, hydro_coef=(0.0, -g / c0**2))
+    assert np.abs(ps.diffusion_rate).max() < 1e-12
+    lat.passes(c0=c0, delta=1.0, renormalise=False)  # plain Molteni-Colagrossi: not zero at the edges
+    assert np.abs(ps.diffusion_rate).max() > 1e-3

@@ -92,7 +92,9 @@ class Simulation:
         c = self.case
         if c.time.max_steps is not None and self.step >= c.time.max_steps:
             return True
-        return self.t >= c.time.end - 1e-9 * self.dt
+        if not c.numerics.adaptive_time_step:
+            return self.step >= c.n_steps
+        return self.t >= c.time.end * (1.0 - 1e-12)
 
     def next_dt(self) -> float:
         if not self.case.numerics.adaptive_time_step or self.step == 0:
@@ -101,12 +103,21 @@ class Simulation:
         return self.case.stable_dt(max_speed=umax, max_accel=amax)
 
     def advance(self) -> None:
-        """One time step, then the runtime guards."""
-        self.dt = min(self.next_dt(), self.case.time.end - self.t) if not self.case.numerics.time_step \
-            else self.case.dt
+        """One time step, then the runtime guards.
+
+        With a fixed dt the time is step x dt (no accumulated round-off, so the last step lands on
+        n_steps dt >= t_end and uniform sampling holds for spectra); an adaptive dt is trimmed so
+        that the run ends exactly at t_end without a sliver of a step.
+        """
+        if self.case.numerics.adaptive_time_step:
+            dt = self.next_dt()
+            remaining = self.case.time.end - self.t
+            self.dt = remaining if remaining < 1.1 * dt else dt
+        else:
+            self.dt = self.case.dt
         self.scheme.step(self.ps, self.t, self.dt)
         self.step += 1
-        self.t = self.t + self.dt
+        self.t = self.step * self.dt if not self.case.numerics.adaptive_time_step else self.t + self.dt
         ps = self.ps
         self._last_extremes = fluid_extremes(ps.u, ps.v, ps.ax, ps.ay, ps.rho, ps.kind)
         self.check_health()

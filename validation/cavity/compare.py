@@ -58,12 +58,29 @@ def main() -> None:
             }
             print(json.dumps(results[f"re{re}_dx{dx:g}"]), flush=True)
             results_path.write_text(json.dumps(results, indent=2) + "\n")
-        finest = args.out / f"re{re}_dx{min(args.spacing):g}"
+            (HERE / "results.md").write_text(results_table(results))
+        # the figures shown are those of the finest resolution recorded so far for this Re
+        done = [r["spacing"] for r in results.values()
+                if r["re"] == re and (args.out / f"re{re}_dx{r['spacing']:g}" / "summary.json").exists()]
+        finest = args.out / f"re{re}_dx{min(done):g}"
         (HERE / "figures").mkdir(exist_ok=True)
         for name in ("cavity_centrelines", "streamlines"):
             src = finest / "figures" / f"{name}.png"
             if src.exists():
                 shutil.copy(src, HERE / "figures" / f"re{re}_{name}.png")
+
+
+def results_table(results: dict) -> str:
+    """Markdown table of the recorded runs, by Re and then from coarse to fine."""
+    lines = ["| Re | dx | particles | steps | wall time (s) | u RMS | v RMS | u max err | v max err | "
+             "KE change, last 10 % of t | tolerance | pass |", "|---" * 12 + "|"]
+    for r in sorted(results.values(), key=lambda r: (r["re"], -r["spacing"])):
+        ke = r.get("ke_change_last_10pct")
+        lines.append(
+            f"| {r['re']} | 1/{round(1 / r['spacing'])} | {r['particles']} | {r['steps']} | {r['wall_seconds']:.0f} | "
+            f"{r['u_rms']:.4f} | {r['v_rms']:.4f} | {r['u_max_error']:.4f} | {r['v_max_error']:.4f} | "
+            f"{'n/a' if ke is None else f'{100 * ke:.2f} %'} | {r['tolerance']} | {'yes' if r['pass'] else 'NO'} |")
+    return "\n".join(lines) + "\n"
 
 
 def _status(out: Path) -> str | None:
