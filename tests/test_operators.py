@@ -208,3 +208,17 @@ def test_fourtakas_variant_is_zero_for_hydrostatic_density_without_renormalisati
     assert np.abs(ps.diffusion_rate).max() < 1e-12
     lat.passes(c0=c0, delta=1.0, renormalise=False)  # plain Molteni-Colagrossi: not zero at the edges
     assert np.abs(ps.diffusion_rate).max() > 1e-3
+
+
+def test_ill_conditioned_renormalisation_falls_back_to_plain_gradient(lattice):
+    """An isolated pair has a singular M: L falls back to I and the gradient stays finite."""
+    lat = lattice(n=2, dx=0.1, h_over_dx=2.0)
+    ps = lat.ps
+    keep = np.array([0, 1])  # two particles side by side in x
+    ps.x[:], ps.y[:] = ps.x[keep[[0, 1, 0, 1]]], ps.y[0]
+    ps.x[2:] += 10.0  # far away: isolated
+    ps.rho[:] = [1.0, 1.01, 1.0, 1.0]
+    ps.sort_by_cell(lat.grid)
+    lat.passes()
+    assert np.all(np.isfinite(ps.grad_rho_x)) and np.all(np.isfinite(ps.grad_rho_y))
+    assert np.all(np.isfinite(ps.ax)) and np.all(np.isfinite(ps.density_rate))

@@ -124,3 +124,15 @@ def test_same_thread_count_gives_identical_results_and_thread_count_does_not_mat
     c = run(1)
     for p, q in zip(a, c):  # gather form, no atomics: independent of the thread count
         np.testing.assert_array_equal(p, q)
+
+
+def test_adaptive_time_step_runs_and_respects_criteria():
+    case = load_case(CASES / "hydrostatic_tank.toml", ["numerics.adaptive_time_step=true", "time.end=0.3"])
+    sim = Simulation(case)
+    dts = []
+    while not sim.finished:
+        sim.advance()
+        dts.append(sim.dt)
+    assert sim.t == pytest.approx(0.3, rel=1e-12)
+    assert max(dts[:-1]) <= case.stable_dt(max_speed=0.0) + 1e-15
+    assert min(dts[:-1]) > 0.5 * case.dt
