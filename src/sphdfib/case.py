@@ -131,10 +131,62 @@ class Output(_Model):
     log_every: Annotated[float, Field(gt=0.0)] = Field(10.0, description="wall seconds between log lines")
 
 
+class BodyMotion(_Model):
+    """Prescribed rigid motion of a body (method.md sections 1 and 6); no code is ever evaluated."""
+
+    type: Literal["fixed", "harmonic", "towing", "rotation", "tabulated"] = "fixed"
+    kc: Positive | None = Field(None, description="harmonic: Keulegan-Carpenter number U_m T / D")
+    direction: Vector = Field((1.0, 0.0), description="harmonic: direction of oscillation (in-line = [1, 0])")
+    max_velocity: Positive | None = Field(None, description="harmonic: U_m (default fluid.reference_velocity)")
+    velocity: Vector = Field((0.0, 0.0), description="towing: constant velocity")
+    omega: float = Field(0.0, description="rotation: angular velocity (counter-clockwise positive)")
+    ramp_time: Annotated[float, Field(ge=0.0)] = Field(1.0, description="towing/rotation: smooth start time")
+    file: str | None = Field(None, description="tabulated: CSV with columns t, x, y[, theta] (relative to centre)")
+
+    @model_validator(mode="after")
+    def _complete(self):
+        if self.type == "harmonic":
+            if self.kc is None:
+                raise ValueError("motion.kc is required for a harmonic motion")
+            if math.hypot(*self.direction) == 0.0:
+                raise ValueError("motion.direction must be non-zero")
+        if self.type == "tabulated" and not self.file:
+            raise ValueError("motion.file is required for a tabulated motion")
+        if self.type == "towing" and math.hypot(*self.velocity) == 0.0:
+            raise ValueError("motion.velocity must be non-zero for towing")
+        return self
+
+
+class BodySpec(_Model):
+    """An immersed body: a shape at a centre, filled with forced particles, and a motion."""
+
+    shape: Literal["circle", "rectangle", "polygon"] = "circle"
+    centre: Vector = Field(..., description="centre (reference point) of the body at t = 0")
+    diameter: Positive | None = Field(None, description="circle: diameter")
+    width: Positive | None = Field(None, description="rectangle: width")
+    height: Positive | None = Field(None, description="rectangle: height")
+    vertices: list[Vector] | None = Field(None, description="polygon: vertices relative to the centre")
+    angle: float = Field(0.0, description="initial angle in radians")
+    reference_length: Positive | None = Field(None, description="length of the coefficients (default: the size)")
+    motion: BodyMotion = BodyMotion()
+
+    @model_validator(mode="after")
+    def _shape_fields(self):
+        need = {"circle": ("diameter",), "rectangle": ("width", "height"), "polygon": ("vertices",)}[self.shape]
+        for name in need:
+            if getattr(self, name) is None:
+                raise ValueError(f"{name} is required for a {self.shape}")
+        if self.shape == "polygon" and len(self.vertices) < 3:
+            raise ValueError("vertices: a polygon needs at least 3 vertices")
+        return self
+
+
 class Case(_Model):
     case: CaseInfo = CaseInfo()
     domain: Domain = Domain()
     walls: Walls = Walls()
+    bodies: dict[Annotated[str, Field(pattern=r"^[A-Za-z][A-Za-z0-9_]*$", max_length=40)], BodySpec] = Field(
+        default_factory=dict, description="immersed bodies by name")
     fluid: Fluid
     numerics: Numerics
     time: Time
@@ -170,6 +222,11 @@ class Case(_Model):
             if on and abs(length / dx - round(length / dx)) > 1e-6:
                 raise ValueError(f"domain.periodic_{name}: the periodic length must be a whole number of "
                                  f"numerics.spacing ({length:g} / {dx:g} = {length / dx:g})")
+        for name, b in self.bodies.items():
+            size = b.diameter if b.shape == "circle" else (min(b.width, b.height) if b.shape == "rectangle" else None)
+            if size is not None and size < 8 * dx:
+                raise ValueError(f"bodies.{name}: the body is {size / dx:.3g} particle spacings across; at least 8 "
+                                 f"are needed (refine numerics.spacing to <= {size / 8:g})")
         if self.fluid.initial_condition == "taylor_green" and not (d.periodic_x and d.periodic_y):
             raise ValueError("fluid.initial_condition = 'taylor_green' needs a doubly periodic domain")
         if self.time.end / self.dt > 5e7:
@@ -205,6 +262,16 @@ class Case(_Model):
         speeds += [math.hypot(*w.velocity) for w in self.walls.present().values()]
         if self.fluid.initial_condition == "taylor_green":
             speeds.append(self.fluid.taylor_green_amplitude)
+        for b in self.bodies.values():
+            m = b.motion
+            if m.type == "harmonic":
+                # the flow round an oscillating cylinder reaches about 2 U_m (method.md section 5)
+                speeds.append(2.0 * (m.max_velocity or self.fluid.reference_velocity))
+            elif m.type == "towing":
+                speeds.append(2.0 * math.hypot(*m.velocity))
+            elif m.type == "rotation":
+                r = 0.5 * (b.diameter or math.hypot(b.width or 0.0, b.height or 0.0) or 1.0)
+                speeds.append(abs(m.omega) * r)
         if self.g_magnitude > 0:
             speeds.append(math.sqrt(self.g_magnitude * self.water_depth))
         return max(speeds)

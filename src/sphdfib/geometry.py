@@ -13,9 +13,10 @@ import math
 
 import numpy as np
 
-from .case import Case, CaseError
+from .bodies import Body, Circle, Fixed, Harmonic, Polygon, Rectangle, Rotation, Tabulated, Towing
+from .case import BodySpec, Case, CaseError
 from .neighbours import CellGrid
-from .particles import FLUID, WALL, ParticleSet
+from .particles import BODY, FLUID, WALL, ParticleSet
 
 #: index of each wall side, stored in ParticleSet.body for wall particles
 WALL_SIDES = ("bottom", "top", "left", "right")
@@ -82,11 +83,29 @@ def hydrostatic_density(case: Case, y: np.ndarray) -> np.ndarray:
     return 1.0 + g * np.clip(depth - y, 0.0, None) / case.c0**2
 
 
-def build_particles(case: Case) -> ParticleSet:
-    """All particles of a case: fluid first, then the wall blocks."""
+def build_particles(case: Case, bodies: list[Body] | None = None) -> ParticleSet:
+    """All particles of a case: fluid first, then the wall blocks, then the bodies.
+
+    Fluid lattice points inside a body (signed distance < 0) are removed; the body is filled
+    with its own body-conforming particles (rings for a circle) of exact total volume.
+    """
     dx = case.dx
     xf, yf = _fill_height_lattice(case) if case.domain.fill_height is not None else lattice(
         0.0, case.domain.length, 0.0, case.domain.height, dx)
+    bodies = build_bodies(case) if bodies is None else bodies
+    if bodies:
+        check_body_placement(case, bodies)
+    body_blocks = []
+    for index, b in enumerate(bodies):
+        st = b.motion.state(0.0)
+        c, sn = math.cos(st.theta + b.initial_angle), math.sin(st.theta + b.initial_angle)
+        # signed distance in body coordinates of each fluid point
+        rx, ry = xf - st.x, yf - st.y
+        inside = b.shape.signed_distance(c * rx + sn * ry, -sn * rx + c * ry) < 0.0
+        xf, yf = xf[~inside], yf[~inside]
+        bx, by, bvol = b.shape.fill(dx)
+        px, py, pu, pv = b.particles_at(bx, by, 0.0)
+        body_blocks.append((index, bx, by, bvol, px, py, pu, pv))
     uf, vf, pf = initial_velocity(case, xf, yf)
     xs, ys, us_, vs_, kinds = [xf], [yf], [np.zeros_like(xf)], [np.zeros_like(xf)], [np.full(xf.size, FLUID)]
     groups = [np.full(xf.size, -1)]
@@ -99,6 +118,19 @@ def build_particles(case: Case) -> ParticleSet:
         us_.append(np.full(xw.size, vel[0]))
         vs_.append(np.full(xw.size, vel[1]))
         kinds.append(np.full(xw.size, WALL))
+    n_no_body = sum(a.size for a in xs)
+    vols = [np.full(n_no_body, dx * dx)]
+    xr, yr = [np.concatenate(xs)], [np.concatenate(ys)]
+    for index, bx, by, bvol, px, py, pu, pv in body_blocks:
+        xs.append(px)
+        ys.append(py)
+        us_.append(pu)
+        vs_.append(pv)
+        kinds.append(np.full(px.size, BODY))
+        groups.append(np.full(px.size, index))
+        vols.append(bvol)
+        xr.append(bx)
+        yr.append(by)
     x, y = np.concatenate(xs), np.concatenate(ys)
     us, vs, kind = np.concatenate(us_), np.concatenate(vs_), np.concatenate(kinds)
     is_fluid = kind == FLUID
@@ -107,10 +139,94 @@ def build_particles(case: Case) -> ParticleSet:
     rho = hydrostatic_density(case, y)
     if case.fluid.initial_condition == "taylor_green":
         rho[: xf.size] = 1.0 + pf / case.c0**2
-    mass = np.full(x.size, dx * dx) * rho  # uniform volume dx^2 at the initial density
+    mass = np.concatenate(vols) * rho  # lattice volume dx^2, body-conforming volumes in bodies
     eta = (kind != FLUID).astype(float)
+    # reference positions: lattice positions for fluid and walls, body coordinates for bodies
     return ParticleSet(x=x, y=y, u=u, v=v, rho=rho, mass=mass, eta=eta, us=us, vs=vs,
-                       x_ref=x.copy(), y_ref=y.copy(), kind=kind, body=np.concatenate(groups))
+                       x_ref=np.concatenate(xr), y_ref=np.concatenate(yr), kind=kind, body=np.concatenate(groups))
+
+
+def make_body(case: Case, name: str, spec: BodySpec, case_dir: str | None = None) -> Body:
+    """The Body (shape + motion) of one case entry."""
+    if spec.shape == "circle":
+        shape = Circle(0.5 * spec.diameter)
+    elif spec.shape == "rectangle":
+        shape = Rectangle(spec.width, spec.height)
+    else:
+        shape = Polygon(tuple(tuple(v) for v in spec.vertices))
+    m, c = spec.motion, tuple(spec.centre)
+    if m.type == "fixed":
+        motion = Fixed(c)
+    elif m.type == "harmonic":
+        norm = math.hypot(*m.direction)
+        motion = Harmonic.from_kc(c, m.kc, shape.size, m.max_velocity or case.fluid.reference_velocity,
+                                  (m.direction[0] / norm, m.direction[1] / norm))
+    elif m.type == "towing":
+        motion = Towing(c, tuple(m.velocity), m.ramp_time)
+    elif m.type == "rotation":
+        motion = Rotation(c, m.omega, m.ramp_time)
+    else:
+        from pathlib import Path
+
+        path = Path(m.file)
+        if not path.is_absolute() and case_dir is not None:
+            path = Path(case_dir) / path
+        try:
+            motion = Tabulated(path, offset=c)
+        except ValueError as exc:
+            raise CaseError(f"bodies.{name}.motion.file: {exc}") from None
+    ref = spec.reference_length or shape.size
+    return Body(name, shape, motion, initial_angle=spec.angle, reference_length=ref, reference_velocity=(
+        m.max_velocity or case.fluid.reference_velocity) if m.type == "harmonic" else case.fluid.reference_velocity)
+
+
+def build_bodies(case: Case, case_dir: str | None = None) -> list[Body]:
+    """Bodies of a case, in the order of the case file (the index stored in ParticleSet.body)."""
+    return [make_body(case, name, spec, case_dir) for name, spec in case.bodies.items()]
+
+
+def check_body_placement(case: Case, bodies: list[Body]) -> None:
+    """A body must stay inside the fluid box, off the walls and off other bodies for its motion.
+
+    Checked on the body's bounding circle at 400 instants over the run (or one period of a
+    harmonic motion), with a clearance of one kernel support to walls and between bodies.
+    """
+    d, support = case.domain, 2.0 * case.h
+    t_end = case.time.end
+    times = np.linspace(0.0, t_end, 401)
+    walls = case.walls.present()
+    track = {}
+    for b in bodies:
+        states = [b.motion.state(float(t)) for t in times]
+        cx = np.array([s.x for s in states])
+        cy = np.array([s.y for s in states])
+        r = b.shape.bounding_radius
+        track[b.name] = (cx, cy, r)
+        for axis, lo, hi, periodic, lo_wall, hi_wall in (
+                ("x", cx - r, cx + r, d.periodic_x, "left", "right"),
+                ("y", cy - r, cy + r, d.periodic_y, "bottom", "top")):
+            if periodic:
+                continue
+            length = d.length if axis == "x" else d.height
+            lo_clear = support if lo_wall in walls else 0.0
+            hi_clear = support if hi_wall in walls else 0.0
+            if lo.min() < lo_clear or hi.max() > length - hi_clear:
+                when = float(times[np.argmax((lo < lo_clear) | (hi > length - hi_clear))])
+                what = "overlaps a wall" if (lo_wall in walls or hi_wall in walls) else "leaves the domain"
+                raise CaseError(f"bodies.{b.name}: the body {what} in {axis} at t = {when:.4g} "
+                                f"(it must stay {support:g} = 2h clear of walls and inside 0..{length:g})")
+        if case.domain.fill_height is not None and (cy + r).max() > case.domain.fill_height:
+            raise CaseError(f"bodies.{b.name}: the body rises above the free surface "
+                            f"(domain.fill_height = {case.domain.fill_height:g})")
+    names = list(track)
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            ax_, ay_, ra = track[a]
+            bx_, by_, rb = track[b]
+            gap = np.hypot(ax_ - bx_, ay_ - by_) - ra - rb
+            if gap.min() < support:
+                raise CaseError(f"bodies.{a} and bodies.{b} overlap or come closer than 2h = {support:g} "
+                                f"at t = {float(times[np.argmin(gap)]):.4g}")
 
 
 def cell_grid(case: Case) -> CellGrid:

@@ -30,8 +30,6 @@ from .simulation import Simulation
 
 log = logging.getLogger("sphdfib")
 
-TIMESERIES_COLUMNS = ["step", "t", "dt", "max_speed", "density_error", "kinetic_energy"]
-
 
 class RunDirectoryError(RuntimeError):
     """The output directory cannot be used (exists, unwritable, or does not match the case)."""
@@ -125,7 +123,7 @@ class RunDirectory:
             for stale in ("timeseries.csv", "particles.vtkhdf", "particles.pvd"):
                 (self.path / stale).unlink(missing_ok=True)
         ts_path = self.path / "timeseries.csv"
-        self.timeseries = CSVSeriesWriter(ts_path, TIMESERIES_COLUMNS,
+        self.timeseries = CSVSeriesWriter(ts_path, sim.columns,
                                           resume_time=resume_arg if ts_path.exists() else None)
         if case.output.particle_format == "vtkhdf":
             p = self.path / "particles.vtkhdf"

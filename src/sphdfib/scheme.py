@@ -5,17 +5,22 @@
     3. EOS: p, p/rho^2 and V = m/rho from the current density
     4. pass 1: renormalisation L_i, <grad rho>^L, viscous truncation correction
     5. pass 2: acceleration without forcing and the delta-SPH density diffusion
-    6. predictor u*, virtual force on forced particles (eta > 0) at t^{n+1}, corrector u^{n+1}
-    7. pass 3: continuity with u^{n+1}; density update; drift of the fluid particles
+    6. solid velocity of walls and bodies at t^{n+1}; predictor u*, virtual force on forced
+       particles (eta > 0), corrector u^{n+1}
+    7. pass 3: continuity with u^{n+1}; density update; drift of the fluid particles; bodies
+       placed rigidly at t^{n+1}; body loads from the virtual force
 """
 
 from __future__ import annotations
 
 import time
+
+import numpy as np
 from dataclasses import dataclass, field
 
 from .case import Case
-from .geometry import WALL_SIDES, cell_grid
+from .dfib import BodyLoad, body_load, rigid_body_kinematics, state_array, virtual_force_sums
+from .geometry import WALL_SIDES, build_bodies, cell_grid
 from .integrate import continuity_velocity, predict_and_force, update_density_and_drift
 from .kernels import kernel_alpha, wendland_c2
 from .neighbours import CellGrid
@@ -44,8 +49,11 @@ class PhaseTimer:
 class DeltaSPHScheme:
     """Weakly compressible delta-SPH with forced particles for walls (and, later, bodies)."""
 
-    def __init__(self, case: Case, grid: CellGrid | None = None, dim: int = 2):
+    def __init__(self, case: Case, grid: CellGrid | None = None, dim: int = 2, bodies: list | None = None):
         n = case.numerics
+        self.bodies = build_bodies(case) if bodies is None else bodies
+        self.loads = [BodyLoad() for _ in self.bodies]
+        self._virtual = np.zeros((len(self.bodies), 3))
         self.case = case
         self.grid = grid or cell_grid(case)
         self.h = case.h
@@ -132,6 +140,10 @@ class DeltaSPHScheme:
         t0 = time.perf_counter() if timer.enabled else 0.0
         # forced particles take the solid velocity at t^{n+1} in the corrector (method.md 8.5)
         self.set_wall_velocity(ps, t + dt)
+        if self.bodies:
+            states, after = state_array(self.bodies, t + dt)
+            rigid_body_kinematics(ps.kind, ps.body, ps.x_ref, ps.y_ref, states, ps.x, ps.y, ps.us, ps.vs, False,
+                                  g.period_x, g.period_y)
         predict_and_force(ps.u, ps.v, ps.ax, ps.ay, ps.eta, ps.us, ps.vs, ps.fvx, ps.fvy, dt)
         if timer.enabled:
             t0 = timer.mark("forcing", t0)
@@ -147,5 +159,13 @@ class DeltaSPHScheme:
         update_density_and_drift(ps.x, ps.y, ps.u, ps.v, ps.rho, ps.density_rate, ps.kind,
                                  ps.shift_x, ps.shift_y, ps.grad_rho_x, ps.grad_rho_y, self.max_shift,
                                  dt, g.period_x, g.period_y)
+        if self.bodies:
+            rigid_body_kinematics(ps.kind, ps.body, ps.x_ref, ps.y_ref, states, ps.x, ps.y, ps.us, ps.vs, True,
+                                  g.period_x, g.period_y)
+            virtual_force_sums(ps.kind, ps.body, ps.mass, ps.fvx, ps.fvy, ps.x, ps.y, states,
+                               g.period_x, g.period_y, self._virtual)
+            before = [b.motion.state(t) for b in self.bodies]
+            self.loads = [body_load(b, self._virtual[k], before[k], after[k], dt, after[k])
+                          for k, b in enumerate(self.bodies)]
         if timer.enabled:
             timer.mark("integrate", t0)

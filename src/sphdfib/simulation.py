@@ -14,7 +14,8 @@ from typing import Callable
 import numpy as np
 
 from .case import Case
-from .geometry import build_particles
+from .dfib import load_columns, load_row
+from .geometry import build_bodies, build_particles
 from .integrate import fluid_extremes
 from .particles import FLUID, ParticleSet
 from .scheme import DeltaSPHScheme
@@ -58,8 +59,9 @@ class Simulation:
 
     def __init__(self, case: Case, particles: ParticleSet | None = None, t: float = 0.0, step: int = 0):
         self.case = case
-        self.ps = particles if particles is not None else build_particles(case)
-        self.scheme = DeltaSPHScheme(case)
+        bodies = build_bodies(case)
+        self.ps = particles if particles is not None else build_particles(case, bodies)
+        self.scheme = DeltaSPHScheme(case, bodies=bodies)
         self.t = t
         self.step = step
         self.dt = case.dt
@@ -165,8 +167,15 @@ class Simulation:
         fluid = ps.kind == FLUID
         umax, _, drho = fluid_extremes(ps.u, ps.v, ps.ax, ps.ay, ps.rho, ps.kind)
         ke = 0.5 * float(np.sum(ps.mass[fluid] * (ps.u[fluid] ** 2 + ps.v[fluid] ** 2)))
-        return {"step": self.step, "t": self.t, "dt": self.dt, "max_speed": umax,
-                "density_error": drho, "kinetic_energy": ke}
+        row = {"step": self.step, "t": self.t, "dt": self.dt, "max_speed": umax,
+               "density_error": drho, "kinetic_energy": ke}
+        row.update(load_row(self.scheme.bodies, self.scheme.loads))
+        return row
+
+    @property
+    def columns(self) -> list[str]:
+        """Columns of ``diagnostics()``, in order (the time-series header)."""
+        return ["step", "t", "dt", "max_speed", "density_error", "kinetic_energy"] + load_columns(self.scheme.bodies)
 
     def particle_steps_per_second(self) -> float:
         return self.ps.n * self.step / self.wall_seconds if self.wall_seconds > 0 else 0.0

@@ -1,0 +1,182 @@
+"""Immersed bodies: shapes, motions, forcing and loads (method.md sections 1 and 6)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sphdfib.bodies import Circle, Harmonic, Polygon, Rectangle, Rotation, Tabulated, Towing, UserMotion
+from sphdfib.case import CaseError, load_case, parse_case
+from sphdfib.geometry import build_particles
+from sphdfib.particles import BODY
+from sphdfib.simulation import Simulation
+
+BOX = {
+    "case": {"name": "body"},
+    "domain": {"length": 8.0, "height": 8.0, "periodic_x": True, "periodic_y": True},
+    "fluid": {"reynolds": 100.0},
+    "numerics": {"spacing": 0.1, "h_over_dx": 1.5},
+    "time": {"end": 0.3},
+}
+
+
+def _case(body=None, **sections):
+    data = {k: dict(v) for k, v in BOX.items()}
+    for k, v in sections.items():
+        data[k] = {**data.get(k, {}), **v}
+    data["bodies"] = {"cyl": body or {"shape": "circle", "diameter": 1.0, "centre": [4.0, 4.0]}}
+    return parse_case(data)
+
+
+# ------------------------------------------------------------------ shapes
+@pytest.mark.parametrize("radius, dx", [(0.5, 0.05), (0.5, 0.03), (1.3, 0.1)])
+def test_circle_rings_have_exact_volume_and_stay_inside(radius, dx):
+    x, y, vol = Circle(radius).fill(dx)
+    assert vol.sum() == pytest.approx(math.pi * radius**2, rel=1e-12)
+    r = np.hypot(x, y)
+    assert r.max() == pytest.approx(radius - 0.5 * dx)
+    assert np.all(vol > 0.3 * dx * dx) and np.all(vol < 2.0 * dx * dx)
+
+
+def test_rectangle_and_polygon_fill_and_signed_distance():
+    x, y, vol = Rectangle(1.0, 0.5).fill(0.05)
+    assert vol.sum() == pytest.approx(0.5) and np.abs(x).max() < 0.5 and np.abs(y).max() < 0.25
+    rect = Rectangle(1.0, 0.5)
+    np.testing.assert_allclose(rect.signed_distance(np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.0, 0.5])),
+                               [-0.25, 0.5, 0.25])
+    tri = Polygon(((0.0, 0.0), (1.0, 0.0), (0.0, 1.0)))
+    assert tri.area == pytest.approx(0.5)
+    x, y, vol = tri.fill(0.02)
+    assert vol.sum() == pytest.approx(0.5) and np.all(tri.signed_distance(x, y) < 0)
+    assert tri.signed_distance(np.array([2.0]), np.array([0.0]))[0] == pytest.approx(1.0)
+    circ = Circle(0.5)
+    np.testing.assert_allclose(circ.signed_distance(np.array([0.0, 1.0]), np.array([0.0, 0.0])), [-0.5, 0.5])
+
+
+# ------------------------------------------------------------------ motions
+def _numerical_derivatives(motion, t, h=1e-5):
+    s0, sp, sm = motion.state(t), motion.state(t + h), motion.state(t - h)
+    return ((sp.x - sm.x) / (2 * h), (sp.y - sm.y) / (2 * h), (sp.u - sm.u) / (2 * h), (sp.v - sm.v) / (2 * h),
+            (sp.theta - sm.theta) / (2 * h), (sp.omega - sm.omega) / (2 * h)), s0
+
+
+def test_harmonic_kc_and_dutsch_phase_convention():
+    kc, d, um = 5.0, 1.0, 1.0
+    m = Harmonic.from_kc((4.0, 4.0), kc, d, um)
+    assert m.amplitude == pytest.approx(kc * d / (2 * math.pi))
+    assert m.period == pytest.approx(kc * d / um)  # T = KC in units of D/U_m
+    assert m.max_velocity == pytest.approx(um)
+    t180 = 0.5 * m.period  # phase 180 deg: at x0 moving in +x at U_m
+    s = m.state(t180)
+    assert s.x == pytest.approx(4.0) and s.u == pytest.approx(um) and s.ax == pytest.approx(0.0, abs=1e-12)
+    s = m.state(0.25 * m.period)  # 90 deg: x0 - A, at rest, a = A w^2
+    assert s.x == pytest.approx(4.0 - m.amplitude) and s.u == pytest.approx(0.0, abs=1e-12)
+    assert s.ax == pytest.approx(m.amplitude * (2 * math.pi / m.period) ** 2)
+    for t in (0.1, 1.3, 3.7):
+        (dx, dy, du, dv, _, _), s = _numerical_derivatives(m, t)
+        assert dx == pytest.approx(s.u, abs=1e-8) and du == pytest.approx(s.ax, abs=1e-6)
+
+
+@pytest.mark.parametrize("motion", [Towing((1.0, 2.0), (1.5, -0.5), ramp_time=1.0), Rotation((0.0, 0.0), 2.0, 0.7),
+                                    UserMotion(lambda t: (math.sin(t), t * t, 0.1 * t))])
+def test_motions_are_consistent_and_smooth(motion):
+    for t in (0.2, 0.69, 0.71, 1.0, 2.5):
+        (dx, dy, du, dv, dth, dom), s = _numerical_derivatives(motion, t)
+        assert dx == pytest.approx(s.u, abs=1e-6) and dy == pytest.approx(s.v, abs=1e-6)
+        assert du == pytest.approx(s.ax, abs=1e-4) and dv == pytest.approx(s.ay, abs=1e-4)
+        assert dth == pytest.approx(s.omega, abs=1e-6) and dom == pytest.approx(s.alpha, abs=1e-4)
+    s = motion.state(0.0)
+    if not isinstance(motion, UserMotion):  # smooth start: at rest, no jump in acceleration
+        assert s.u == s.v == s.omega == 0.0 and s.ax == s.ay == s.alpha == 0.0
+
+
+def test_tabulated_motion_and_its_errors(tmp_path):
+    t = np.linspace(0, 2, 201)
+    f = tmp_path / "motion.csv"
+    np.savetxt(f, np.column_stack([t, np.sin(t), 0 * t]), delimiter=",", header="t,x,y", comments="")
+    m = Tabulated(f, offset=(1.0, 1.0))
+    s = m.state(1.0)
+    assert s.x == pytest.approx(1.0 + math.sin(1.0), abs=1e-8) and s.u == pytest.approx(math.cos(1.0), abs=1e-5)
+    assert s.ax == pytest.approx(-math.sin(1.0), abs=1e-3)
+    with pytest.raises(ValueError, match="does not exist"):
+        Tabulated(tmp_path / "missing.csv")
+    f.write_text("t,x,y\n0,0,0\n1,0,0\n0.5,0,0\n2,0,0\n")
+    with pytest.raises(ValueError, match="not strictly increasing"):
+        Tabulated(f)
+    f.write_text("t,x\n0,0\n1,0\n2,0\n3,0\n")
+    with pytest.raises(ValueError, match="needs the columns t, x, y"):
+        Tabulated(f)
+
+
+# ------------------------------------------------------------------ forcing and loads
+def test_body_at_rest_in_fluid_at_rest_feels_no_load():
+    sim = Simulation(_case())
+    for _ in range(30):
+        sim.advance()
+        ld = sim.scheme.loads[0]
+        assert ld.fx == 0.0 and ld.fy == 0.0 and ld.moment == 0.0
+    assert sim.ps.count(BODY) > 0
+
+
+def test_body_moving_with_uniform_periodic_flow_feels_no_force():
+    body = {"shape": "circle", "diameter": 1.0, "centre": [4.0, 4.0],
+            "motion": {"type": "towing", "velocity": [1.0, 0.5], "ramp_time": 0.0}}
+    sim = Simulation(_case(body, fluid={"initial_condition": "uniform", "initial_velocity": [1.0, 0.5]}))
+    for _ in range(60):  # crosses cell boundaries and, for some particles, the periodic edge
+        sim.advance()
+        ld = sim.scheme.loads[0]
+        assert abs(ld.fx) < 1e-12 and abs(ld.fy) < 1e-12
+
+
+def test_load_balance_and_enclosed_fluid_inertia():
+    """Sum_i m_i (u_i^{n+1} - u_i^n)/dt = -F_virtual to round-off (every pair term is
+    antisymmetric; checked with the non-conservative viscous correction off), and
+    F_dyn - F_virtual = M_int (U^{n+1} - U^n)/dt exactly."""
+    body = {"shape": "circle", "diameter": 1.0, "centre": [4.0, 4.0], "motion": {"type": "harmonic", "kc": 5.0}}
+    case = _case(body, numerics={"viscous_correction": 0.0})
+    sim = Simulation(case)
+    motion = sim.scheme.bodies[0].motion
+    worst = 0.0
+    for _ in range(150):
+        ps = sim.ps
+        p0 = np.array([np.sum(ps.mass * ps.u), np.sum(ps.mass * ps.v)])
+        t0 = sim.t
+        sim.advance()
+        ps = sim.ps
+        p1 = np.array([np.sum(ps.mass * ps.u), np.sum(ps.mass * ps.v)])
+        ld = sim.scheme.loads[0]
+        residual = (p1 - p0) / sim.dt + np.array([ld.fx_virtual, ld.fy_virtual])
+        worst = max(worst, np.abs(residual).max() / max(abs(ld.fx_virtual), 1e-3))
+        inertia = math.pi * 0.25 * (motion.state(sim.t).u - motion.state(t0).u) / sim.dt
+        assert ld.fx - ld.fx_virtual == pytest.approx(inertia, rel=1e-12, abs=1e-12)
+    assert worst < 1e-9
+    assert abs(sim.scheme.loads[0].fx) > 0.05  # the check is not vacuous: the body is loaded
+
+
+# ------------------------------------------------------------------ bad input
+@pytest.mark.parametrize("body, sections, message", [
+    ({"shape": "circle", "diameter": 0.5, "centre": [4.0, 4.0]}, {}, "at least 8"),
+    ({"shape": "circle", "centre": [4.0, 4.0]}, {}, "diameter is required"),
+    ({"shape": "circle", "diameter": 1.0, "centre": [0.6, 4.0]},
+     {"domain": {"periodic_x": False}, "walls": {"left": {}, "right": {}}}, "overlaps a wall"),
+    ({"shape": "circle", "diameter": 1.0, "centre": [9.0, 4.0]}, {"domain": {"periodic_x": False}}, "leaves the domain"),
+    ({"shape": "circle", "diameter": 1.0, "centre": [4.0, 4.0], "motion": {"type": "harmonic", "kc": 30.0}},
+     {"domain": {"periodic_x": False}, "walls": {"left": {}, "right": {}}, "time": {"end": 40.0}}, "overlaps a wall"),
+    ({"shape": "circle", "diameter": 1.0, "centre": [4.0, 4.0], "motion": {"type": "harmonic"}}, {}, "motion.kc"),
+    ({"shape": "circle", "diameter": 1.0, "centre": [4.0, 4.0], "motion": {"type": "tabulated", "file": "nope.csv"}},
+     {}, "does not exist"),
+])
+def test_bad_bodies_are_rejected_before_compute(body, sections, message):
+    with pytest.raises(CaseError, match=message):
+        build_particles(_case(body, **sections))
+
+
+def test_overlapping_bodies_are_rejected():
+    data = {k: dict(v) for k, v in BOX.items()}
+    data["bodies"] = {"a": {"shape": "circle", "diameter": 1.0, "centre": [3.0, 4.0]},
+                      "b": {"shape": "circle", "diameter": 1.0, "centre": [3.8, 4.0]}}
+    with pytest.raises(CaseError, match="bodies.a and bodies.b overlap"):
+        build_particles(parse_case(data))
