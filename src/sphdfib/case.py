@@ -31,7 +31,7 @@ class CaseInfo(_Model):
     name: str = Field("case", min_length=1, max_length=80, pattern=r"^[A-Za-z0-9_.\-]+$",
                       description="short name of the case, used in file names and plot titles")
     description: str = Field("", max_length=2000, description="free text")
-    reference: Literal["none", "poiseuille", "couette", "taylor_green", "hydrostatic", "ghia1982"] = Field(
+    reference: Literal["none", "poiseuille", "couette", "taylor_green", "hydrostatic", "ghia1982", "dutsch1998"] = Field(
         "none", description="analytic solution or data set that `sphdfib post` compares against")
 
 
@@ -181,12 +181,35 @@ class BodySpec(_Model):
         return self
 
 
+class ProbeSpec(_Model):
+    """A line probe: velocity and pressure sampled at ``points`` points from ``start`` to ``end``."""
+
+    start: Vector = Field(..., description="first point (relative to the body's mean centre if body is set)")
+    end: Vector = Field(..., description="last point")
+    points: Annotated[int, Field(ge=2, le=100000)] = 51
+    body: str | None = Field(None, description="harmonic body whose mean centre and phase the probe follows")
+    phases: list[Annotated[float, Field(ge=0.0, lt=360.0)]] = Field(
+        default_factory=list, description="phase angles in degrees (2 pi f t) at which to sample, every period")
+    times: list[Annotated[float, Field(ge=0.0)]] = Field(default_factory=list, description="absolute sample times")
+    after: Annotated[float, Field(ge=0.0)] = Field(0.0, description="sample phases only after this time")
+
+    @model_validator(mode="after")
+    def _when(self):
+        if not self.phases and not self.times:
+            raise ValueError("give probe phases (with body) or times")
+        if self.phases and self.body is None:
+            raise ValueError("probe phases need the harmonic body they refer to (body = ...)")
+        return self
+
+
 class Case(_Model):
     case: CaseInfo = CaseInfo()
     domain: Domain = Domain()
     walls: Walls = Walls()
     bodies: dict[Annotated[str, Field(pattern=r"^[A-Za-z][A-Za-z0-9_]*$", max_length=40)], BodySpec] = Field(
         default_factory=dict, description="immersed bodies by name")
+    probes: dict[Annotated[str, Field(pattern=r"^[A-Za-z0-9_.\-]+$", max_length=40)], ProbeSpec] = Field(
+        default_factory=dict, description="line probes by name, written to probes/<name>.csv")
     fluid: Fluid
     numerics: Numerics
     time: Time
@@ -227,6 +250,12 @@ class Case(_Model):
             if size is not None and size < 8 * dx:
                 raise ValueError(f"bodies.{name}: the body is {size / dx:.3g} particle spacings across; at least 8 "
                                  f"are needed (refine numerics.spacing to <= {size / 8:g})")
+        for name, pr in self.probes.items():
+            if pr.body is not None:
+                if pr.body not in self.bodies:
+                    raise ValueError(f"probes.{name}.body: no body named {pr.body!r} (bodies: {sorted(self.bodies)})")
+                if pr.phases and self.bodies[pr.body].motion.type != "harmonic":
+                    raise ValueError(f"probes.{name}.phases: body {pr.body!r} has no harmonic motion")
         if self.fluid.initial_condition == "taylor_green" and not (d.periodic_x and d.periodic_y):
             raise ValueError("fluid.initial_condition = 'taylor_green' needs a doubly periodic domain")
         if self.time.end / self.dt > 5e7:

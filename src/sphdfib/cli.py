@@ -140,7 +140,12 @@ def run(
 
 
 def _post(run_dir: Path, data_dir: Path | None) -> None:
+    import os
+
     from .post.report import post_process
+
+    if data_dir is None and os.environ.get("SPHDFIB_DATA_DIR"):
+        data_dir = Path(os.environ["SPHDFIB_DATA_DIR"])
 
     summary = post_process(run_dir, data_dir=data_dir)
     for name, metric in summary.get("validation", {}).items():
@@ -153,7 +158,8 @@ def _post(run_dir: Path, data_dir: Path | None) -> None:
 @app.command()
 def post(
     run_dir: Annotated[Path, typer.Argument(help="a finished run directory")],
-    data_dir: Annotated[Optional[Path], typer.Option("--data-dir", help="reference data folder")] = None,
+    data_dir: Annotated[Optional[Path], typer.Option(
+        "--data-dir", help="reference data folder (ghia_1982/, dutsch_1998/); default $SPHDFIB_DATA_DIR")] = None,
 ):
     """Make the figures and summary.json of a run."""
     from .rundir import RunDirectoryError, open_run

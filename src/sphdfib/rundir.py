@@ -26,6 +26,7 @@ from .io import (CSVSeriesWriter, ParticleWriter, PVDWriter, atomic_write_text, 
                  latest_checkpoint, load_checkpoint, prune_checkpoints, read_step, read_times,
                  save_checkpoint)
 from .particles import ParticleSet
+from .probes import LineProbe
 from .simulation import Simulation
 
 log = logging.getLogger("sphdfib")
@@ -144,6 +145,15 @@ class RunDirectory:
                 cb.schedule.due(sim.step, sim.t, sim.dt)
         elif not skip_first:
             self.write_particles(sim)
+        self.probes = []
+        for name, spec in case.probes.items():
+            probe = LineProbe(self.path / "probes", name, spec, case, sim.scheme.bodies, resume_time=resume_arg)
+            if probe.times:
+                cb = sim.add_callback(probe, times=probe.times, name=f"probe {name}")
+                if skip_first:  # samples at or before the checkpoint were written before the stop
+                    while cb.schedule.next_time <= sim.t + 1e-6 * sim.dt:
+                        cb.schedule.due(sim.step, cb.schedule.next_time, sim.dt)
+            self.probes.append(probe)
         if out.checkpoint_every > 0:
             cb = sim.add_callback(self.write_checkpoint, interval=out.checkpoint_every, name="checkpoint")
             cb.schedule.due(sim.step, sim.t, sim.dt)  # no checkpoint at the start time
@@ -195,7 +205,7 @@ class RunDirectory:
                     self.write_particles(sim)
             self.write_checkpoint(sim)
         finally:
-            for w in (self.timeseries, self.particles):
+            for w in (self.timeseries, self.particles, *getattr(self, "probes", [])):
                 if w is not None:
                     w.close()
             self.provenance.update({"end_time": _now(), "status": status})

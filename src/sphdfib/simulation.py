@@ -36,10 +36,18 @@ class Schedule:
     steps: int = 0
     interval: float = 0.0
     next_time: float = 0.0
+    times: tuple[float, ...] = ()
 
     def due(self, step: int, t: float, dt: float) -> bool:
         if self.steps:
             return step % self.steps == 0
+        if self.times:
+            k = int(np.searchsorted(self.times, self.next_time - 1e-12))  # first time not yet taken
+            if k < len(self.times) and t >= self.times[k] - 1e-6 * dt:
+                later = [x for x in self.times if x > t + 1e-6 * dt]
+                self.next_time = later[0] if later else float("inf")
+                return True
+            return False
         if self.interval > 0 and t >= self.next_time - 1e-6 * dt:
             while self.next_time <= t + 1e-6 * dt:
                 self.next_time += self.interval
@@ -71,11 +79,14 @@ class Simulation:
         self._last_extremes = (0.0, 0.0, 0.0)
 
     # ------------------------------------------------------------------ schedule
-    def add_callback(self, func, *, steps: int = 0, interval: float = 0.0, name: str = "") -> Callback:
-        if (steps > 0) == (interval > 0):
-            raise ValueError("a callback needs exactly one of steps > 0 or interval > 0")
-        # interval schedules are aligned to multiples of the interval from t = 0, also on resume
-        cb = Callback(Schedule(steps=steps, interval=interval, next_time=0.0), func, name)
+    def add_callback(self, func, *, steps: int = 0, interval: float = 0.0, times=(), name: str = "") -> Callback:
+        """Call ``func(sim)`` every ``steps`` steps, every ``interval`` of time (aligned to multiples
+        of it from t = 0, also on resume) or at the first step at or after each of ``times``."""
+        if sum((steps > 0, interval > 0, len(times) > 0)) != 1:
+            raise ValueError("a callback needs exactly one of steps > 0, interval > 0 or times")
+        times = tuple(sorted(float(x) for x in times))
+        cb = Callback(Schedule(steps=steps, interval=interval, next_time=times[0] if times else 0.0,
+                               times=times), func, name)
         self.callbacks.append(cb)
         return cb
 

@@ -284,3 +284,20 @@ def plot_hydrostatic_pressure(y, p, depth: float, g: float, path: str | Path, ca
     ax.legend(loc="best", fontsize=8)
     ax.set_title(f"{case_name}: hydrostatic pressure at t = {t:.4g}")
     return _save(fig, path)
+
+
+def plot_force_history(ts: dict[str, np.ndarray], body: str, path: str | Path, case_name: str, *,
+                       period: float | None = None) -> Path:
+    """In-line and transverse force coefficients of one body against time (or periods)."""
+    fig = _figure(8.0, 4.0)
+    ax = fig.add_subplot(1, 1, 1)
+    t = np.asarray(ts["t"])
+    x = t / period if period else t
+    ax.plot(x, ts[f"{body}_Cx"], lw=1.0, label="$C_x$ (F_dyn, raw)")
+    ax.plot(x, ts[f"{body}_Cy"], lw=1.0, label="$C_y$ (F_dyn, raw)")
+    ax.set_xlabel("t / T" if period else "t U_ref / L_ref")
+    ax.set_ylabel("force coefficient F / (0.5 rho0 U^2 L)")
+    ax.set_title(f"{case_name}: force coefficients of {body}")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    return _save(fig, path)

@@ -472,13 +472,81 @@ def _validate_hydrostatic(ctx: _Context) -> None:
                case_name=case.case.name, t=t, interior=interior)
 
 
+def _validate_dutsch(ctx: _Context) -> None:
+    """Velocity profiles at 180/210/330 deg against Dütsch et al. (1998): RMS per station."""
+    from . import dutsch
+
+    case = ctx.case
+    if ctx.data_dir is None:
+        ctx.notes.append("dutsch1998: pass --data-dir (the folder holding dutsch_1998/); the data are not shipped")
+        return
+    try:
+        reference = dutsch.load_dutsch(ctx.data_dir)
+    except FileNotFoundError as exc:
+        ctx.notes.append(f"dutsch1998: {exc}")
+        return
+    probes = {}
+    body_name = None
+    for name, spec in case.probes.items():
+        path = ctx.run.path / "probes" / f"{name}.csv"
+        if spec.body is not None and path.is_file():
+            body_name = spec.body
+            probes[round(spec.start[0], 3)] = dutsch.read_probe(path)
+    if not probes:
+        ctx.notes.append("dutsch1998: no probe samples (probes along x/D = -0.6, 0, 0.6, 1.2 with phases)")
+        return
+    body = case.bodies[body_name]
+    um = body.motion.max_velocity or case.fluid.reference_velocity
+    errors = dutsch.profile_errors(probes, reference, body.centre[1], body.diameter, um)
+    for key, e in errors.items():
+        ctx.metrics[f"profile_{key}"] = _metric(e["rms"], dutsch.TOLERANCE,
+                                                f"RMS of {e['component']}/U_m at phase {e['phase']} deg, x/D = "
+                                                f"{e['x']:+.1f} against Dütsch et al. (1998), {e['points']} points")
+    ctx.details["dutsch1998"] = {k: {kk: v for kk, v in e.items() if kk in ("rms", "max", "points", "t")}
+                                 for k, e in errors.items()}
+    ctx.figure("dutsch_profiles.png", dutsch.plot_profiles, errors, case_name=case.case.name)
+
+
 _VALIDATORS = {
+    "dutsch1998": _validate_dutsch,
     "ghia1982": _validate_ghia,
     "poiseuille": _validate_channel,
     "couette": _validate_channel,
     "taylor_green": _validate_taylor_green,
     "hydrostatic": _validate_hydrostatic,
 }
+
+
+# ---------------------------------------------------------------------------- body loads
+def _body_loads(ctx: _Context) -> None:
+    """Force-coefficient histories of every body and, for harmonic motions, the Morison fit."""
+    case, ts = ctx.case, ctx.ts
+    if not case.bodies or ts is None:
+        return
+    from .coefficients import morison
+
+    loads = {}
+    for name, spec in case.bodies.items():
+        if f"{name}_Cx" not in ts:
+            ctx.notes.append(f"bodies.{name}: no load columns in timeseries.csv")
+            continue
+        entry = {"cx_mean": float(np.mean(ts[f"{name}_Cx"])), "cy_mean": float(np.mean(ts[f"{name}_Cy"]))}
+        m = spec.motion
+        if m.type == "harmonic":
+            size = spec.diameter or min(spec.width or np.inf, spec.height or np.inf)
+            um = m.max_velocity or case.fluid.reference_velocity
+            period = m.kc * size / um
+            entry.update({"kc": m.kc, "period": period})
+            try:
+                entry["morison"] = morison(ts["t"], ts[f"{name}_Cx"], period, m.kc)
+            except ValueError as exc:
+                ctx.notes.append(f"bodies.{name}: no Morison fit ({exc})")
+        loads[name] = entry
+        ctx.figure(f"forces_{name}.png", plots.plot_force_history, ts, name, case_name=case.case.name,
+                   period=entry.get("period"))
+    if case.g_magnitude > 0:
+        ctx.notes.append("C_y of bodies excludes the hydrostatic buoyancy rho0 V g (method.md section 6)")
+    ctx.details["bodies"] = loads
 
 
 # ---------------------------------------------------------------------------- entry point
@@ -504,6 +572,7 @@ def post_process(run_dir: str | Path, data_dir: str | Path | None = None, figure
     if len(ctx.times):
         final_time = max(final_time, float(ctx.times[-1])) if final_time is not None else float(ctx.times[-1])
     _general_figures(ctx)
+    _body_loads(ctx)
     validator = _VALIDATORS.get(ref)
     if validator is None:
         ctx.notes.append(f"reference '{ref}': no validation against a reference solution")

@@ -1,0 +1,100 @@
+"""In-line oscillating cylinder against Dütsch et al. (1998): velocity profiles at phases.
+
+The reference profiles are the LDA data of Dütsch, Durst, Becker & Lienhart (1998), J. Fluid
+Mech. 360, 249-271, as digitised by O. Mesnard from Cai et al. (2016), Figs. 9-10 (public
+repository barbagroup/petibm-examples). They are read from ``<data_dir>/dutsch_1998``
+(files ``{u,v}_phi={phase}_x={x}.csv``, columns value, y; coordinates relative to the mean
+cylinder position in D, velocities in U_m) and never copied into sphdfib.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+PHASES = (180, 210, 330)
+STATIONS = (-0.6, 0.0, 0.6, 1.2)
+TOLERANCE = 0.1  # RMS per station in units of U_m (method.md section 10)
+
+
+def load_dutsch(data_dir: str | Path) -> dict[tuple[str, int, float], tuple[np.ndarray, np.ndarray]]:
+    """{(component, phase, x): (y, value)} of every reference profile found."""
+    root = Path(data_dir)
+    if (root / "dutsch_1998").is_dir():
+        root = root / "dutsch_1998"
+    out = {}
+    for comp in ("u", "v"):
+        for ph in PHASES:
+            for x in STATIONS:
+                f = root / f"{comp}_phi={ph}_x={x:.1f}.csv"
+                if f.is_file():
+                    data = np.loadtxt(f, delimiter=",", comments="#")
+                    order = np.argsort(data[:, 1])
+                    out[(comp, ph, x)] = (data[order, 1], data[order, 0])
+    if not out:
+        raise FileNotFoundError(f"no Dütsch et al. (1998) profiles under {root}")
+    return out
+
+
+def read_probe(path: Path) -> dict[str, np.ndarray]:
+    """Columns of a probes/<name>.csv file (the run-directory format) as float arrays."""
+    data = np.atleast_1d(np.genfromtxt(path, delimiter=",", names=True, dtype=float))
+    return {k: np.asarray(data[k]) for k in data.dtype.names}
+
+
+def profile_errors(probes: dict[float, dict[str, np.ndarray]], reference, centre_y: float, diameter: float,
+                   velocity: float) -> dict:
+    """RMS error per (component, phase, station) of the last sampled period of each probe.
+
+    ``probes`` maps the station x/D to the probe table. The SPH profile is interpolated onto the
+    reference y points where it is defined (NaN inside the cylinder is skipped)."""
+    result = {}
+    for (comp, ph, x), (yref, vref) in reference.items():
+        table = probes.get(x)
+        if table is None:
+            continue
+        near = np.abs(((table["phase"] - ph + 180.0) % 360.0) - 180.0) < 5.0
+        if not near.any():
+            continue
+        t_last = table["t"][near].max()
+        rows = near & (table["t"] == t_last)
+        y = (table["y"][rows] - centre_y) / diameter
+        val = table[comp][rows] / velocity
+        ok = np.isfinite(val)
+        if ok.sum() < 2:
+            continue
+        sph = np.interp(yref, y[ok], val[ok], left=np.nan, right=np.nan)
+        valid = np.isfinite(sph)
+        err = sph[valid] - vref[valid]
+        result[f"{comp}_phi{ph}_x{x:+.1f}"] = {
+            "rms": float(np.sqrt(np.mean(err**2))), "max": float(np.abs(err).max()), "points": int(valid.sum()),
+            "t": float(t_last), "y_ref": yref.tolist(), "ref": vref.tolist(), "y_sph": y.tolist(),
+            "sph": np.where(ok, val, np.nan).tolist(), "component": comp, "phase": ph, "x": x}
+    return result
+
+
+def plot_profiles(errors: dict, path: Path, case_name: str) -> Path:
+    """3 x 2 panels: u and v at the three phases, all stations, SPH lines against the data."""
+    from .plots import _figure, _save
+
+    fig = _figure(11.0, 12.0)
+    colours = dict(zip(STATIONS, ("C0", "C1", "C2", "C3")))
+    for row, ph in enumerate(PHASES):
+        for col, comp in enumerate(("u", "v")):
+            ax = fig.add_subplot(3, 2, 2 * row + col + 1)
+            for key, e in errors.items():
+                if e["phase"] != ph or e["component"] != comp:
+                    continue
+                c = colours[e["x"]]
+                ax.plot(e["sph"], e["y_sph"], color=c, lw=1.2, label=f"x/D = {e['x']:+.1f} (RMS {e['rms']:.3f})")
+                ax.plot(e["ref"], e["y_ref"], "o", mfc="none", color=c, ms=4)
+            ax.set_title(f"{comp}/U_m at phase {ph} deg (lines: SPH, circles: Dütsch et al. 1998)", fontsize=9)
+            ax.set_xlabel(f"{comp} / U_m")
+            ax.set_ylabel("y / D")
+            ax.set_ylim(-2, 2)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7)
+    fig.suptitle(f"{case_name}: velocity profiles against Dütsch et al. (1998)")
+    return _save(fig, path)

@@ -1,0 +1,82 @@
+"""Line probes at times and at oscillation phases, and the Dütsch comparison."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sphdfib import open_run, run
+from sphdfib.case import CaseError, parse_case
+from sphdfib.post.dutsch import load_dutsch, profile_errors
+from sphdfib.probes import read_probe_table
+
+BASE = {
+    "case": {"name": "probe"},
+    "domain": {"length": 8.0, "height": 8.0, "periodic_x": True, "periodic_y": True},
+    "bodies": {"cyl": {"shape": "circle", "diameter": 1.0, "centre": [4.0, 4.0],
+                       "motion": {"type": "harmonic", "kc": 0.5}}},
+    "fluid": {"reynolds": 100.0},
+    "numerics": {"spacing": 0.1, "h_over_dx": 1.5},
+    "time": {"end": 0.65},
+    "probes": {"line": {"start": [0.0, -1.5], "end": [0.0, 1.5], "points": 31, "body": "cyl",
+                        "phases": [90.0, 180.0]},
+               "fixed": {"start": [1.0, 1.0], "end": [2.0, 1.0], "points": 5, "times": [0.1, 0.3]}},
+}
+
+
+def test_probes_sample_at_phases_and_times(tmp_path):
+    case = parse_case(BASE)
+    run(case, tmp_path / "r", progress=False)
+    line = read_probe_table(tmp_path / "r" / "probes" / "line.csv")
+    period = 0.5  # T = KC D / U_m
+    times = np.unique(line["t"])
+    np.testing.assert_allclose(times, [0.25 * period, 0.5 * period, 1.25 * period][:len(times)], atol=case.dt)
+    assert len(times) == 3 and line["t"].size == 3 * 31
+    # first step at or after each phase: off by at most 360 dt/T (1.2 deg here, 0.04 deg for Dütsch)
+    target = np.where(line["phase"] < 135.0, 90.0, 180.0)
+    assert np.all((line["phase"] - target >= 0) & (line["phase"] - target <= 360 * case.dt / period + 1e-9))
+    np.testing.assert_allclose(line["x"][:31], 4.0)  # relative to the mean centre
+    inside = np.abs(line["y"][:31] - 4.0) < 0.45  # the cylinder is at x = 4 at phase 180: NaN there
+    at_180 = np.isclose(line["t"], times[1])
+    assert np.all(np.isnan(line["u"][at_180][inside])) and np.all(np.isfinite(line["u"][at_180][~inside]))
+    fixed = read_probe_table(tmp_path / "r" / "probes" / "fixed.csv")
+    assert fixed["t"].size == 10
+    assert open_run(tmp_path / "r").provenance["status"] == "finished"
+
+
+def test_probe_errors():
+    bad = {**BASE, "probes": {"p": {"start": [0, 0], "end": [1, 0], "phases": [10.0]}}}
+    with pytest.raises(CaseError, match="need the harmonic body"):
+        parse_case(bad)
+    bad = {**BASE, "probes": {"p": {"start": [0, 0], "end": [1, 0], "body": "nope", "phases": [10.0]}}}
+    with pytest.raises(CaseError, match="no body named 'nope'"):
+        parse_case(bad)
+    bad = {**BASE, "probes": {"p": {"start": [0, 0], "end": [1, 0]}}}
+    with pytest.raises(CaseError, match="give probe phases"):
+        parse_case(bad)
+
+
+def test_dutsch_reference_loads_and_scores_itself(data_dir):
+    ref = load_dutsch(data_dir)
+    assert len(ref) == 24
+    y, u = ref[("u", 180, 0.0)]
+    assert np.all(np.diff(y) >= 0) and np.abs(y).max() < 2.5
+    # a probe table that reproduces the reference exactly scores ~0
+    tables = {}
+    for x in (-0.6, 0.0, 0.6, 1.2):
+        rows = {k: [] for k in ("t", "phase", "y", "u", "v")}
+        for i, ph in enumerate((180, 210, 330)):
+            yy = np.linspace(-2, 2, 8001)
+            for comp in ("u", "v"):
+                yr, vr = ref[(comp, ph, x)]
+                rows[comp].append(np.interp(yy, yr, vr))
+            rows["t"].append(np.full(yy.size, float(i)))
+            rows["phase"].append(np.full(yy.size, float(ph)))
+            rows["y"].append(yy + 8.0)
+        tables[x] = {k: np.concatenate(v) for k, v in rows.items()}
+    errors = profile_errors(tables, ref, 8.0, 1.0, 1.0)
+    assert len(errors) == 24 and max(e["rms"] for e in errors.values()) < 1e-3
+    for t in tables.values():
+        t["u"] = t["u"] + 0.2
+    errors = profile_errors(tables, ref, 8.0, 1.0, 1.0)
+    assert min(e["rms"] for k, e in errors.items() if k.startswith("u")) > 0.19
