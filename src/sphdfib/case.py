@@ -437,6 +437,13 @@ def _toml_value(v: Any) -> str:
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
 
 
+def _toml_key(key: str) -> str:
+    """A bare key when allowed, else a quoted one (probe names such as "x-0.6" contain dots)."""
+    import re
+
+    return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else _toml_value(key)
+
+
 def dict_to_toml(data: dict[str, Any], prefix: str = "") -> str:
     """Minimal TOML writer for nested dicts of scalars and lists (round-trips with tomllib)."""
     lines: list[str] = []
@@ -445,10 +452,11 @@ def dict_to_toml(data: dict[str, Any], prefix: str = "") -> str:
     if prefix and (scalars or not tables):
         lines.append(f"[{prefix}]")
     for k, v in scalars.items():
-        lines.append(f"{k} = {_toml_value(v)}")
+        lines.append(f"{_toml_key(k)} = {_toml_value(v)}")
     if scalars or (prefix and not tables):
         lines.append("")
     for k, v in tables.items():
-        lines.append(dict_to_toml(v, f"{prefix}.{k}" if prefix else k).rstrip("\n"))
+        key = _toml_key(k)
+        lines.append(dict_to_toml(v, f"{prefix}.{key}" if prefix else key).rstrip("\n"))
         lines.append("")
     return "\n".join(lines).rstrip("\n") + "\n"
