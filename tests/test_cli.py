@@ -68,9 +68,9 @@ def test_run_then_post_then_refuse_overwrite(tmp_path):
 
 def test_diverging_run_exits_3_with_diagnosis_and_keeps_output(tmp_path):
     out = tmp_path / "bad"
-    # a time step ten times the acoustic limit makes the run blow up within a few steps
+    # a density-error guard far below the vortex's own density variation trips at once
     res = runner.invoke(app, ["run", str(CASES / "taylor_green.toml"), "--out", str(out), *TINY,
-                              "--set", "numerics.time_step=0.05", "--set", "time.end=2.0", "--no-post"])
+                              "--set", "numerics.max_density_error=1e-5", "--set", "time.end=2.0", "--no-post"])
     assert res.exit_code == 3, res.output
     assert "unstable" in res.output and "particle id" in res.output
     prov = json.loads((out / "provenance.json").read_text())

@@ -13,9 +13,11 @@ import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 Vector = tuple[float, float]
+#: the largest particle count a case may ask for (about 60 GiB of particle arrays)
+MAX_PARTICLES = 2e8
 Positive = Annotated[float, Field(gt=0)]
 
 
@@ -23,8 +25,22 @@ class CaseError(ValueError):
     """A case file that cannot be loaded or built; the message names the field."""
 
 
+def _contains_bool(value: Any) -> bool:
+    if isinstance(value, bool):
+        return True
+    return isinstance(value, (list, tuple)) and any(_contains_bool(v) for v in value)
+
+
 class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _no_bool_for_numbers(cls, value: Any, info):
+        """pydantic reads true/false as 1/0 for numbers; in a case file that is always a mistake."""
+        if _contains_bool(value) and cls.model_fields[info.field_name].annotation is not bool:
+            raise ValueError("expected a number, got a boolean")
+        return value
 
 
 class CaseInfo(_Model):
@@ -237,6 +253,10 @@ class Case(_Model):
                 raise ValueError("domain.fill_height (a free surface) needs domain.periodic_y = false")
             if w.bottom is None:
                 raise ValueError("domain.fill_height (a free surface) needs walls.bottom")
+        n_estimate = (d.length / dx + 8) * (d.height / dx + 8)
+        if n_estimate > MAX_PARTICLES:
+            raise ValueError(f"numerics.spacing = {dx:g} gives about {n_estimate:.3g} particles for a "
+                             f"{d.length:g} x {d.height:g} domain; at most {MAX_PARTICLES:.0e} are allowed")
         support = 2.0 * self.numerics.h_over_dx * dx
         for name, on, length in (("x", d.periodic_x, d.length), ("y", d.periodic_y, d.height)):
             if on and length < 3 * support:
@@ -258,8 +278,13 @@ class Case(_Model):
                     raise ValueError(f"probes.{name}.phases: body {pr.body!r} has no harmonic motion")
         if self.fluid.initial_condition == "taylor_green" and not (d.periodic_x and d.periodic_y):
             raise ValueError("fluid.initial_condition = 'taylor_green' needs a doubly periodic domain")
+        if self.numerics.time_step is not None and self.numerics.time_step > self.stable_dt() * (1 + 1e-12):
+            raise ValueError(f"numerics.time_step = {self.numerics.time_step:g} exceeds the stability limit "
+                             f"{self.stable_dt():.4g} (method.md section 5); leave it out to use the limit")
         if self.time.end / self.dt > 5e7:
-            raise ValueError(f"time.end = {self.time.end:g} needs {self.time.end / self.dt:.3g} steps (> 5e7)")
+            raise ValueError(f"time.end = {self.time.end:g} needs {self.time.end / self.dt:.3g} steps (> 5e7) with "
+                             f"dt = {self.dt:.3g} from the numerics section: coarsen numerics.spacing, lower "
+                             f"numerics.sound_speed or shorten time.end")
         return self
 
     # ---------------------------------------------------------------- derived quantities
