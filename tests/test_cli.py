@@ -86,3 +86,10 @@ def test_console_script_end_to_end(tmp_path):
     bad = subprocess.run(cmd + ["run", str(CASES / "poiseuille.toml"), "--out", str(tmp_path / "x"),
                                 "--set", "fluid.reynolds=0"], capture_output=True, text=True, env=env)
     assert bad.returncode == 2 and "fluid.reynolds" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_unwritable_run_directory_is_a_clear_error(tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    res = runner.invoke(app, ["run", str(CASES / "taylor_green.toml"), "--out", str(blocker / "run"), *TINY])
+    assert res.exit_code == 2 and "cannot write the run directory" in res.output and "Traceback" not in res.output

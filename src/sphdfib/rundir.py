@@ -264,8 +264,13 @@ class RunData:
         return json.loads((self.path / "provenance.json").read_text())
 
     def timeseries(self) -> dict[str, np.ndarray]:
-        """Columns of timeseries.csv as float arrays."""
-        data = np.genfromtxt(self.path / "timeseries.csv", delimiter=",", names=True, dtype=float)
+        """Columns of timeseries.csv as float arrays (a last row torn by a kill is ignored)."""
+        import io
+
+        text = (self.path / "timeseries.csv").read_text()
+        if not text.endswith("\n"):
+            text = text[: text.rfind("\n") + 1]
+        data = np.genfromtxt(io.StringIO(text), delimiter=",", names=True, dtype=float)
         data = np.atleast_1d(data)
         return {name: np.asarray(data[name]) for name in data.dtype.names}
 
