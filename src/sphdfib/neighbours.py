@@ -136,6 +136,23 @@ def stencil_rows(iy, ncy, periodic_y):
 
 
 @njit(cache=True, inline="always")
+def stencil_ranges(cell_start, c, ncx, ncy, periodic_x, periodic_y):
+    """The nine (start, end) index ranges holding the neighbours of a particle in cell ``c``.
+
+    Returned flat as 18 values (a0, b0, ..., a8, b8): three merged rows of three cells each, or
+    the single cells of a row that wraps round a periodic x edge; absent rows are empty ranges.
+    Every pair pass walks ``for s in range(9): for j in range(r[2s], r[2s+1])``.
+    """
+    iy = c // ncx
+    ix = c - iy * ncx
+    rows = stencil_rows(iy, ncy, periodic_y)
+    r0 = stencil_row(cell_start, rows[0], ix, ncx, periodic_x) if rows[0] >= 0 else (0, 0, 0, 0, 0, 0)
+    r1 = stencil_row(cell_start, rows[1], ix, ncx, periodic_x)
+    r2 = stencil_row(cell_start, rows[2], ix, ncx, periodic_x) if rows[2] >= 0 else (0, 0, 0, 0, 0, 0)
+    return r0 + r1 + r2
+
+
+@njit(cache=True, inline="always")
 def minimum_image(d, period, inv_period):
     """Minimum-image separation; identity where the direction is not periodic (inv_period 0)."""
     return d - period * math.floor(d * inv_period + 0.5)

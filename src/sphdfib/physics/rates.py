@@ -20,7 +20,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..kernels import wendland_c2_f
-from ..neighbours import minimum_image, stencil_row, stencil_rows
+from ..neighbours import minimum_image, stencil_ranges
 from ..particles import WALL
 from .continuity import continuity_pair, density_diffusion_pair
 from .momentum import morris_laplacian_pair, pressure_pair
@@ -34,7 +34,8 @@ def momentum_pass(
     diffusion_rate, ax, ay,
 ):
     """Pass 2 (gather form). The viscous term uses (u_visc, v_visc): the velocity, except on
-    Adami walls where it is the extrapolated no-slip velocity (physics/walls.py). ``hydro_coef`` = rho0 g / c0^2 for the Fourtakas variant, else 0.
+    Adami walls where it is the extrapolated no-slip velocity (physics/walls.py).
+    ``hydro_coef`` = rho0 g / c0^2 for the Fourtakas variant, else 0.
 
     ``accel_x, accel_y`` is the uniform acceleration (gravity plus body force).
     With ``diffuse_with_walls`` False the density diffusion skips wall partners: Adami walls take
@@ -56,42 +57,32 @@ def momentum_pass(
         pti = pterm[i]
         gix = grad_rho_x[i]
         giy = grad_rho_y[i]
-        c = cell[i]
-        iy = c // ncx
-        ix = c - iy * ncx
         ddiff = 0.0
         apx = 0.0
         apy = 0.0
         lx = 0.0
         ly = 0.0
-        rows = stencil_rows(iy, ncy, py_on)
-        for r in range(3):
-            row = rows[r]
-            if row < 0:
-                continue
-            seg = stencil_row(cell_start, row, ix, ncx, px_on)
-            for s in range(3):
-                a = np.uint64(seg[2 * s])
-                b = np.uint64(seg[2 * s + 1])
-                for j in range(a, b):
-                    dx = minimum_image(xi - x[j], period_x, inv_px)
-                    dy = minimum_image(yi - y[j], period_y, inv_py)
-                    r2 = dx * dx + dy * dy
-                    f = wendland_c2_f(np.sqrt(r2), inv_h, alpha)
-                    mj = mass[j]
-                    # rho^H_j - rho^H_i = rho0 g . (x_j - x_i) / c0^2, x_j - x_i = -(dx, dy)
-                    hydro = -(hydro_coef_x * dx + hydro_coef_y * dy)
-                    wall_pair = kind[j] == WALL
-                    ddiff += (not wall_pair or diffuse_with_walls) * density_diffusion_pair(
-                        rho[j] - rhoi, hydro, gix + grad_rho_x[j], giy + grad_rho_y[j],
-                        vol[j], f, dx, dy,
-                    )
-                    px_, py_ = pressure_pair(mj, pti, pterm[j], f, dx, dy)
-                    apx += px_
-                    apy += py_
-                    lxp, lyp = morris_laplacian_pair(mj, rhoi, rho[j], u_visc[j] - uvi, v_visc[j] - vvi, f)
-                    lx += lxp
-                    ly += lyp
+        ranges = stencil_ranges(cell_start, cell[i], ncx, ncy, px_on, py_on)
+        for s in range(9):
+            for j in range(np.uint64(ranges[2 * s]), np.uint64(ranges[2 * s + 1])):
+                dx = minimum_image(xi - x[j], period_x, inv_px)
+                dy = minimum_image(yi - y[j], period_y, inv_py)
+                r2 = dx * dx + dy * dy
+                f = wendland_c2_f(np.sqrt(r2), inv_h, alpha)
+                mj = mass[j]
+                # rho^H_j - rho^H_i = rho0 g . (x_j - x_i) / c0^2, x_j - x_i = -(dx, dy)
+                hydro = -(hydro_coef_x * dx + hydro_coef_y * dy)
+                wall_pair = kind[j] == WALL
+                ddiff += (not wall_pair or diffuse_with_walls) * density_diffusion_pair(
+                    rho[j] - rhoi, hydro, gix + grad_rho_x[j], giy + grad_rho_y[j],
+                    vol[j], f, dx, dy,
+                )
+                px_, py_ = pressure_pair(mj, pti, pterm[j], f, dx, dy)
+                apx += px_
+                apy += py_
+                lxp, lyp = morris_laplacian_pair(mj, rhoi, rho[j], u_visc[j] - uvi, v_visc[j] - vvi, f)
+                lx += lxp
+                ly += lyp
         diffusion_rate[i] = delta_h_c0 * ddiff
         ax[i] = apx + nu * (lx + visc_corr_x[i]) + accel_x
         ay[i] = apy + nu * (ly + visc_corr_y[i]) + accel_y
@@ -111,22 +102,12 @@ def continuity_pass(x, y, u, v, mass, cell, cell_start, ncx, ncy, period_x, peri
         yi = y[i]
         ui = u[i]
         vi = v[i]
-        c = cell[i]
-        iy = c // ncx
-        ix = c - iy * ncx
         dcont = 0.0
-        rows = stencil_rows(iy, ncy, py_on)
-        for r in range(3):
-            row = rows[r]
-            if row < 0:
-                continue
-            seg = stencil_row(cell_start, row, ix, ncx, px_on)
-            for s in range(3):
-                a = np.uint64(seg[2 * s])
-                b = np.uint64(seg[2 * s + 1])
-                for j in range(a, b):
-                    dx = minimum_image(xi - x[j], period_x, inv_px)
-                    dy = minimum_image(yi - y[j], period_y, inv_py)
-                    f = wendland_c2_f(np.sqrt(dx * dx + dy * dy), inv_h, alpha)
-                    dcont += continuity_pair(mass[j], ui - u[j], vi - v[j], f, dx, dy)
+        ranges = stencil_ranges(cell_start, cell[i], ncx, ncy, px_on, py_on)
+        for s in range(9):
+            for j in range(np.uint64(ranges[2 * s]), np.uint64(ranges[2 * s + 1])):
+                dx = minimum_image(xi - x[j], period_x, inv_px)
+                dy = minimum_image(yi - y[j], period_y, inv_py)
+                f = wendland_c2_f(np.sqrt(dx * dx + dy * dy), inv_h, alpha)
+                dcont += continuity_pair(mass[j], ui - u[j], vi - v[j], f, dx, dy)
         density_rate[i] = dcont + diffusion_rate[i]

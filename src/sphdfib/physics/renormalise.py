@@ -34,7 +34,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..kernels import wendland_c2, wendland_c2_f
-from ..neighbours import minimum_image, stencil_row, stencil_rows
+from ..neighbours import minimum_image, stencil_ranges
 
 DET_MIN = 1.0e-2  # full support gives det M = 1; a particle with a quarter of its support ~ 0.06
 LAMBDA_SURFACE = 0.75  # smallest eigenvalue of M below which a fluid particle is on the free surface
@@ -77,9 +77,6 @@ def renormalisation_pass(
         ui = u_visc[i]
         vi = v_visc[i]
         rhoi = rho[i]
-        c = cell[i]
-        iy = c // ncx
-        ix = c - iy * ncx
         mxx = 0.0
         mxy = 0.0
         myy = 0.0
@@ -94,42 +91,35 @@ def renormalisation_pass(
         cx = 0.0
         cy = 0.0
         near = 0
-        rows = stencil_rows(iy, ncy, py_on)
-        for r in range(3):
-            row = rows[r]
-            if row < 0:
-                continue
-            seg = stencil_row(cell_start, row, ix, ncx, px_on)
-            for s in range(3):
-                a = np.uint64(seg[2 * s])
-                b = np.uint64(seg[2 * s + 1])
-                for j in range(a, b):
-                    dx = minimum_image(xi - x[j], period_x, inv_px)
-                    dy = minimum_image(yi - y[j], period_y, inv_py)
-                    rr = np.sqrt(dx * dx + dy * dy)
-                    fv = wendland_c2_f(rr, inv_h, alpha) * vol[j]
-                    wr = wendland_c2(rr, inv_h, alpha) * inv_w_dx
-                    wr2 = wr * wr
-                    tensile = SHIFT_R * wr2 * wr2
-                    gwx = fv * dx  # V_j grad_i W_ij
-                    gwy = fv * dy
-                    mxx -= gwx * dx
-                    mxy -= gwx * dy
-                    myy -= gwy * dy
-                    drho = rho[j] - rhoi
-                    drx += drho * gwx
-                    dry += drho * gwy
-                    du = u_visc[j] - ui
-                    dv = v_visc[j] - vi
-                    gxx += du * gwx
-                    gxy += du * gwy
-                    gyx += dv * gwx
-                    gyy += dv * gwy
-                    sx += gwx
-                    sy += gwy
-                    cx += tensile * gwx
-                    cy += tensile * gwy
-                    near |= surface[j] * (rr < 2.0 / inv_h)
+        ranges = stencil_ranges(cell_start, cell[i], ncx, ncy, px_on, py_on)
+        for s in range(9):
+            for j in range(np.uint64(ranges[2 * s]), np.uint64(ranges[2 * s + 1])):
+                dx = minimum_image(xi - x[j], period_x, inv_px)
+                dy = minimum_image(yi - y[j], period_y, inv_py)
+                rr = np.sqrt(dx * dx + dy * dy)
+                fv = wendland_c2_f(rr, inv_h, alpha) * vol[j]
+                wr = wendland_c2(rr, inv_h, alpha) * inv_w_dx
+                wr2 = wr * wr
+                tensile = SHIFT_R * wr2 * wr2
+                gwx = fv * dx  # V_j grad_i W_ij
+                gwy = fv * dy
+                mxx -= gwx * dx
+                mxy -= gwx * dy
+                myy -= gwy * dy
+                drho = rho[j] - rhoi
+                drx += drho * gwx
+                dry += drho * gwy
+                du = u_visc[j] - ui
+                dv = v_visc[j] - vi
+                gxx += du * gwx
+                gxy += du * gwy
+                gyx += dv * gwx
+                gyy += dv * gwy
+                sx += gwx
+                sy += gwy
+                cx += tensile * gwx
+                cy += tensile * gwy
+                near |= surface[j] * (rr < 2.0 / inv_h)
         lxx, lxy, lyy = invert_renormalisation(mxx, mxy, myy)
         if renormalise_density:
             grad_rho_x[i] = lxx * drx + lxy * dry

@@ -23,7 +23,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..kernels import wendland_c2
-from ..neighbours import minimum_image, stencil_row, stencil_rows
+from ..neighbours import minimum_image, stencil_ranges
 from ..particles import FLUID, WALL
 
 
@@ -51,35 +51,25 @@ def wall_boundary_pass(
             continue
         xi = x[i]
         yi = y[i]
-        c = cell[i]
-        iy = c // ncx
-        ix = c - iy * ncx
         sw = 0.0
         su = 0.0
         sv = 0.0
         sp = 0.0
         srx = 0.0
         sry = 0.0
-        rows = stencil_rows(iy, ncy, py_on)
-        for r in range(3):
-            row = rows[r]
-            if row < 0:
-                continue
-            seg = stencil_row(cell_start, row, ix, ncx, px_on)
-            for s in range(3):
-                a = np.uint64(seg[2 * s])
-                b = np.uint64(seg[2 * s + 1])
-                for j in range(a, b):
-                    dx = minimum_image(xi - x[j], period_x, inv_px)
-                    dy = minimum_image(yi - y[j], period_y, inv_py)
-                    w = wendland_c2(np.sqrt(dx * dx + dy * dy), inv_h, alpha)
-                    w = w if kind[j] == FLUID else 0.0
-                    sw += w
-                    su += u[j] * w
-                    sv += v[j] * w
-                    sp += (c2 * (rho[j] - 1.0) + p_background) * w
-                    srx += rho[j] * dx * w
-                    sry += rho[j] * dy * w
+        ranges = stencil_ranges(cell_start, cell[i], ncx, ncy, px_on, py_on)
+        for s in range(9):
+            for j in range(np.uint64(ranges[2 * s]), np.uint64(ranges[2 * s + 1])):
+                dx = minimum_image(xi - x[j], period_x, inv_px)
+                dy = minimum_image(yi - y[j], period_y, inv_py)
+                w = wendland_c2(np.sqrt(dx * dx + dy * dy), inv_h, alpha)
+                w = w if kind[j] == FLUID else 0.0
+                sw += w
+                su += u[j] * w
+                sv += v[j] * w
+                sp += (c2 * (rho[j] - 1.0) + p_background) * w
+                srx += rho[j] * dx * w
+                sry += rho[j] * dy * w
         if sw > 0.0:
             inv = 1.0 / sw
             u_visc[i] = 2.0 * us[i] - su * inv
