@@ -131,12 +131,13 @@ def test_body_moving_with_uniform_periodic_flow_feels_no_force():
         assert abs(ld.fx) < 1e-12 and abs(ld.fy) < 1e-12
 
 
-def test_load_balance_and_enclosed_fluid_inertia():
+@pytest.mark.parametrize("body_velocity", ["forced", "extrapolated"])
+def test_load_balance_and_enclosed_fluid_inertia(body_velocity):
     """Sum_i m_i (u_i^{n+1} - u_i^n)/dt = -F_virtual to round-off (every pair term is
     antisymmetric; checked with the non-conservative viscous correction off), and
     F_dyn - F_virtual = M_int (U^{n+1} - U^n)/dt exactly."""
     body = {"shape": "circle", "diameter": 1.0, "centre": [4.0, 4.0], "motion": {"type": "harmonic", "kc": 5.0}}
-    case = _case(body, numerics={"viscous_correction": 0.0})
+    case = _case(body, numerics={"viscous_correction": 0.0, "body_viscous_velocity": body_velocity})
     sim = Simulation(case)
     motion = sim.scheme.bodies[0].motion
     worst = 0.0

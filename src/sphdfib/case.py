@@ -117,6 +117,9 @@ class Numerics(_Model):
         None, description="largest expected flow speed; default: max of U_ref, wall speeds, sqrt(|g| depth)")
     wall_model: Literal["adami", "forced"] = Field(
         "adami", description="walls: Adami et al. (2012) extrapolated no-slip, or plain forced particles")
+    body_viscous_velocity: Literal["forced", "extrapolated"] = Field(
+        "forced", description="velocity of body particles in the viscous term: the forced u_s (DFIB as in "
+        "the slides) or Adami's extrapolated 2 u_s - u~ (no slip on the body surface)")
     density_diffusion: Literal["antuono", "molteni", "fourtakas", "none"] = "antuono"
     delta: Annotated[float, Field(ge=0.0, le=1.0)] = 0.1
     viscous_correction: Annotated[float, Field(ge=0.0, le=1.0)] = Field(

@@ -71,6 +71,7 @@ class DeltaSPHScheme:
         self.hydro_coef = (k * g[0], k * g[1])
         self.accel = case.uniform_acceleration
         self.adami_walls = n.wall_model == "adami"
+        self.extrapolate_bodies = n.body_viscous_velocity == "extrapolated" and bool(self.bodies)
         # delta+-SPH shifting: C_shift Ma (2h)^2 with Ma = U/c0 of the case (fixed, so the
         # result does not depend on the measured state), capped at 0.1 dx per step
         self.shift_coef = n.shifting * case.expected_speed / case.c0 * (2.0 * case.h) ** 2
@@ -89,11 +90,12 @@ class DeltaSPHScheme:
         ps.sort_by_cell(g)
         if timer.enabled:
             t0 = timer.mark("neighbours", t0)
-        if self.adami_walls:
+        if self.adami_walls or self.extrapolate_bodies:
             wall_boundary_pass(
                 ps.x, ps.y, ps.u, ps.v, ps.rho, ps.kind, ps.us, ps.vs, ps.cell, ps.cell_start,
                 g.ncx, g.ncy, g.period_x, g.period_y, self.inv_h, self.alpha, self.c0,
-                self.p_background, self.gravity[0], self.gravity[1], ps.u_visc, ps.v_visc,
+                self.p_background, self.gravity[0], self.gravity[1], self.adami_walls, self.extrapolate_bodies,
+                ps.u_visc, ps.v_visc,
             )
         else:
             ps.u_visc[:] = ps.u

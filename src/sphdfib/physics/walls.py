@@ -24,19 +24,21 @@ from numba import njit, prange
 
 from ..kernels import wendland_c2
 from ..neighbours import minimum_image, stencil_ranges
-from ..particles import FLUID, WALL
+from ..particles import BODY, FLUID, WALL
 
 
 @njit(cache=True, parallel=True, fastmath=True)
 def wall_boundary_pass(
     x, y, u, v, rho, kind, us, vs, cell, cell_start, ncx, ncy, period_x, period_y,
-    inv_h, alpha, c0, p_background, gx, gy, u_visc, v_visc,
+    inv_h, alpha, c0, p_background, gx, gy, adami_walls, extrapolate_bodies, u_visc, v_visc,
 ):
     """Extrapolated viscous velocity and density of wall particles (fluid: u_visc = u).
 
     Fluid pressures are computed here from the EOS on the fly, p_f = c0^2 (rho_f - 1) + p_b, so the
     pass needs no pressure array; the wall density is set so that the EOS returns p_w.
-    Walls move at constant velocity here (a_w = 0).
+    Walls move at constant velocity here (a_w = 0). With ``extrapolate_bodies`` the forced
+    particles of immersed bodies get the same extrapolated viscous velocity (their density still
+    follows the continuity equation, as DFIB particles).
     """
     n = x.shape[0]
     px_on = period_x > 0.0
@@ -45,7 +47,8 @@ def wall_boundary_pass(
     inv_py = 1.0 / period_y if py_on else 0.0
     c2 = c0 * c0
     for i in prange(n):
-        if kind[i] != WALL:
+        is_body = kind[i] == BODY
+        if not ((kind[i] == WALL and adami_walls) or (is_body and extrapolate_bodies)):
             u_visc[i] = u[i]
             v_visc[i] = v[i]
             continue
@@ -74,9 +77,11 @@ def wall_boundary_pass(
             inv = 1.0 / sw
             u_visc[i] = 2.0 * us[i] - su * inv
             v_visc[i] = 2.0 * vs[i] - sv * inv
-            p_w = (sp + gx * srx + gy * sry) * inv
-            rho[i] = 1.0 + (p_w - p_background) / c2
+            if not is_body:
+                p_w = (sp + gx * srx + gy * sry) * inv
+                rho[i] = 1.0 + (p_w - p_background) / c2
         else:
             u_visc[i] = us[i]
             v_visc[i] = vs[i]
-            rho[i] = 1.0
+            if not is_body:
+                rho[i] = 1.0
