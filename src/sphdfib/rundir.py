@@ -136,28 +136,26 @@ class RunDirectory:
         # rows and snapshots at the checkpoint's step were written before the interruption
         self._last_row_step = sim.step if resume_arg is not None else -1
         self._last_snapshot_step = sim.step if resume_arg is not None else -1
-        # A resumed run already wrote the rows at its checkpoint time: start the schedules after it.
-        skip_first = resume_arg is not None
-        ts_cb = sim.add_callback(self.write_timeseries, steps=out.timeseries_every, name="timeseries")
+        # a resumed run wrote the outputs at and before its checkpoint time: schedules start after it
+        resumed = resume_arg is not None
+        sim.add_callback(self.write_timeseries, steps=out.timeseries_every, name="timeseries")
         if out.particles_every > 0:
             cb = sim.add_callback(self.write_particles, interval=out.particles_every, name="particles")
-            if skip_first:
-                cb.schedule.due(sim.step, sim.t, sim.dt)
-        elif not skip_first:
-            self.write_particles(sim)
+            if resumed:
+                cb.schedule.skip_through(sim.t, sim.dt)
+        else:
+            self.write_particles(sim)  # the initial snapshot (skipped on resume by the step guard)
         self.probes = []
         for name, spec in case.probes.items():
             probe = LineProbe(self.path / "probes", name, spec, case, sim.scheme.bodies, resume_time=resume_arg)
             if probe.times:
                 cb = sim.add_callback(probe, times=probe.times, name=f"probe {name}")
-                if skip_first:  # samples at or before the checkpoint were written before the stop
-                    while cb.schedule.next_time <= sim.t + 1e-6 * sim.dt:
-                        cb.schedule.due(sim.step, cb.schedule.next_time, sim.dt)
+                if resumed:
+                    cb.schedule.skip_through(sim.t, sim.dt)
             self.probes.append(probe)
         if out.checkpoint_every > 0:
             cb = sim.add_callback(self.write_checkpoint, interval=out.checkpoint_every, name="checkpoint")
-            cb.schedule.due(sim.step, sim.t, sim.dt)  # no checkpoint at the start time
-        del ts_cb
+            cb.schedule.skip_through(sim.t, sim.dt)  # no checkpoint at the start or resume time
         return sim
 
     # ---------------------------------------------------------------- writers

@@ -38,6 +38,15 @@ class Schedule:
     next_time: float = 0.0
     times: tuple[float, ...] = ()
 
+    def skip_through(self, t: float, dt: float) -> None:
+        """Consume every scheduled time up to and including t (used on resume and at the start)."""
+        if self.times:
+            later = [x for x in self.times if x > t + 1e-6 * dt]
+            self.next_time = later[0] if later else float("inf")
+        elif self.interval > 0:
+            while self.next_time <= t + 1e-6 * dt:
+                self.next_time += self.interval
+
     def due(self, step: int, t: float, dt: float) -> bool:
         if self.steps:
             return step % self.steps == 0
