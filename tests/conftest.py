@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
 from sphdfib.kernels import kernel_alpha, wendland_c2
 from sphdfib.neighbours import CellGrid
@@ -15,6 +17,12 @@ from sphdfib.physics.rates import continuity_pass, momentum_pass
 from sphdfib.physics.renormalise import renormalisation_pass
 
 ROOT = Path(__file__).resolve().parents[1]
+
+# CI explores the same examples on every run (a failure there is reproducible); locally hypothesis
+# keeps exploring new ones and remembers failures in .hypothesis/
+settings.register_profile("ci", derandomize=True, print_blob=True)
+if os.environ.get("CI"):
+    settings.load_profile("ci")
 
 
 def pytest_addoption(parser):
