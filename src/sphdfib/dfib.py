@@ -22,6 +22,7 @@ import numpy as np
 from numba import njit, prange
 
 from .bodies import Body, MotionState
+from .neighbours import minimum_image, wrap_periodic
 from .particles import BODY
 
 
@@ -45,14 +46,8 @@ def rigid_body_kinematics(kind, body, x_ref, y_ref, states, x, y, us, vs, write_
         us[i] = states[b, 3] - states[b, 5] * ry
         vs[i] = states[b, 4] + states[b, 5] * rx
         if write_positions:
-            xn = states[b, 0] + rx
-            yn = states[b, 1] + ry
-            if period_x > 0.0:
-                xn -= period_x * math.floor(xn / period_x)
-            if period_y > 0.0:
-                yn -= period_y * math.floor(yn / period_y)
-            x[i] = xn
-            y[i] = yn
+            x[i] = wrap_periodic(states[b, 0] + rx, period_x)
+            y[i] = wrap_periodic(states[b, 1] + ry, period_y)
 
 
 @njit(cache=True)
@@ -69,12 +64,8 @@ def virtual_force_sums(kind, body, mass, fvx, fvy, x, y, centres, period_x, peri
             fy = mass[i] * fvy[i]
             out[b, 0] -= fx
             out[b, 1] -= fy
-            rx = x[i] - centres[b, 0]
-            ry = y[i] - centres[b, 1]
-            if period_x > 0.0:
-                rx -= period_x * math.floor(rx / period_x + 0.5)
-            if period_y > 0.0:
-                ry -= period_y * math.floor(ry / period_y + 0.5)
+            rx = minimum_image(x[i] - centres[b, 0], period_x, 1.0 / period_x if period_x > 0.0 else 0.0)
+            ry = minimum_image(y[i] - centres[b, 1], period_y, 1.0 / period_y if period_y > 0.0 else 0.0)
             out[b, 2] -= rx * fy - ry * fx
 
 

@@ -9,6 +9,7 @@ import math
 
 from numba import njit, prange
 
+from .neighbours import wrap_periodic
 from .particles import FLUID, WALL
 
 
@@ -58,14 +59,8 @@ def update_density_and_drift(x, y, u, v, rho, density_rate, kind, shift_x, shift
                 sx *= max_shift / mag
                 sy *= max_shift / mag
             rho[i] += sx * grad_rho_x[i] + sy * grad_rho_y[i]
-            xn = x[i] + dt * u[i] + sx
-            yn = y[i] + dt * v[i] + sy
-            if period_x > 0.0:
-                xn -= period_x * math.floor(xn / period_x)
-            if period_y > 0.0:
-                yn -= period_y * math.floor(yn / period_y)
-            x[i] = xn
-            y[i] = yn
+            x[i] = wrap_periodic(x[i] + dt * u[i] + sx, period_x)
+            y[i] = wrap_periodic(y[i] + dt * v[i] + sy, period_y)
 
 
 @njit(cache=True, parallel=True, fastmath=True)

@@ -153,6 +153,20 @@ def stencil_ranges(cell_start, c, ncx, ncy, periodic_x, periodic_y):
 
 
 @njit(cache=True, inline="always")
+def periodic_factors(period_x, period_y):
+    """(periodic in x, periodic in y, 1/period_x or 0, 1/period_y or 0) for the pair loops."""
+    px_on = period_x > 0.0
+    py_on = period_y > 0.0
+    return px_on, py_on, 1.0 / period_x if px_on else 0.0, 1.0 / period_y if py_on else 0.0
+
+
+@njit(cache=True, inline="always")
+def wrap_periodic(x, period):
+    """x wrapped into [0, period); unchanged where the direction is not periodic (period 0)."""
+    return x - period * math.floor(x / period) if period > 0.0 else x
+
+
+@njit(cache=True, inline="always")
 def minimum_image(d, period, inv_period):
     """Minimum-image separation; identity where the direction is not periodic (inv_period 0)."""
     return d - period * math.floor(d * inv_period + 0.5)

@@ -20,7 +20,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..kernels import wendland_c2_f
-from ..neighbours import minimum_image, stencil_ranges
+from ..neighbours import minimum_image, periodic_factors, stencil_ranges
 from ..particles import WALL
 from .continuity import continuity_pair, density_diffusion_pair
 from .momentum import morris_laplacian_pair, pressure_pair
@@ -44,10 +44,7 @@ def momentum_pass(
     0.5 % without).
     """
     n = x.shape[0]
-    px_on = period_x > 0.0
-    py_on = period_y > 0.0
-    inv_px = 1.0 / period_x if px_on else 0.0
-    inv_py = 1.0 / period_y if py_on else 0.0
+    px_on, py_on, inv_px, inv_py = periodic_factors(period_x, period_y)
     for i in prange(n):
         xi = x[i]
         yi = y[i]
@@ -93,10 +90,7 @@ def continuity_pass(x, y, u, v, mass, cell, cell_start, ncx, ncy, period_x, peri
                     diffusion_rate, density_rate):
     """Pass 3: Drho_i/Dt = sum_j m_j (u_i - u_j) . grad_i W_ij + D_i (gather form)."""
     n = x.shape[0]
-    px_on = period_x > 0.0
-    py_on = period_y > 0.0
-    inv_px = 1.0 / period_x if px_on else 0.0
-    inv_py = 1.0 / period_y if py_on else 0.0
+    px_on, py_on, inv_px, inv_py = periodic_factors(period_x, period_y)
     for i in prange(n):
         xi = x[i]
         yi = y[i]

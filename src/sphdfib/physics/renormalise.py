@@ -34,7 +34,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..kernels import wendland_c2, wendland_c2_f
-from ..neighbours import minimum_image, stencil_ranges
+from ..neighbours import minimum_image, periodic_factors, stencil_ranges
 
 DET_MIN = 1.0e-2  # full support gives det M = 1; a particle with a quarter of its support ~ 0.06
 LAMBDA_SURFACE = 0.75  # smallest eigenvalue of M below which a fluid particle is on the free surface
@@ -67,10 +67,7 @@ def renormalisation_pass(
     writes.
     """
     n = x.shape[0]
-    px_on = period_x > 0.0
-    py_on = period_y > 0.0
-    inv_px = 1.0 / period_x if px_on else 0.0
-    inv_py = 1.0 / period_y if py_on else 0.0
+    px_on, py_on, inv_px, inv_py = periodic_factors(period_x, period_y)
     for i in prange(n):
         xi = x[i]
         yi = y[i]

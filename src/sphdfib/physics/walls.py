@@ -23,7 +23,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..kernels import wendland_c2
-from ..neighbours import minimum_image, stencil_ranges
+from ..neighbours import minimum_image, periodic_factors, stencil_ranges
 from ..particles import BODY, FLUID, WALL
 
 
@@ -41,10 +41,7 @@ def wall_boundary_pass(
     follows the continuity equation, as DFIB particles).
     """
     n = x.shape[0]
-    px_on = period_x > 0.0
-    py_on = period_y > 0.0
-    inv_px = 1.0 / period_x if px_on else 0.0
-    inv_py = 1.0 / period_y if py_on else 0.0
+    px_on, py_on, inv_px, inv_py = periodic_factors(period_x, period_y)
     c2 = c0 * c0
     for i in prange(n):
         is_body = kind[i] == BODY
