@@ -15,7 +15,7 @@ from sphdfib import load_case, open_run, run
 from sphdfib.io import latest_checkpoint, load_checkpoint
 
 CASES = Path(__file__).resolve().parents[1] / "cases"
-SETTINGS = ["time.end=0.6", "numerics.spacing=0.025", "numerics.h_over_dx=1.5", "output.particles_every=0.01",
+SETTINGS = ["time.end=1.5", "numerics.spacing=0.025", "numerics.h_over_dx=1.5", "output.particles_every=0.02",
             "output.checkpoint_every=0.05", "output.timeseries_every=2"]
 
 
