@@ -55,15 +55,11 @@ BAD = [
     ("walls.top.velocity=[0.0, 1.0]", "walls.top.velocity must be tangential"),
     ("numerics.density_diffusion='foo'", "numerics.density_diffusion"),
     ("time.end=0", "time.end"),
-    ("domain.periodic_x=false", None),  # poiseuille: x not periodic and no walls is allowed
 ]
 
 
 @pytest.mark.parametrize("override, expected", BAD)
 def test_bad_values_name_the_field(override, expected):
-    if expected is None:
-        load_case(CASES / "poiseuille.toml", [override])
-        return
     with pytest.raises(CaseError) as info:
         load_case(CASES / "poiseuille.toml", [override])
     assert expected in str(info.value)

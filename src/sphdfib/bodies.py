@@ -204,11 +204,12 @@ class Motion(Protocol):
 
 @dataclass(frozen=True)
 class Fixed:
+    """A body at rest (its initial angle is Body.initial_angle)."""
+
     centre: tuple[float, float]
-    angle: float = 0.0
 
     def state(self, t: float) -> MotionState:
-        return MotionState(self.centre[0], self.centre[1], self.angle, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        return MotionState(self.centre[0], self.centre[1], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)

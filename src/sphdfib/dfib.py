@@ -94,8 +94,7 @@ class BodyLoad:
     v: float = 0.0
 
 
-def body_load(body: Body, virtual: np.ndarray, before: MotionState, after: MotionState, dt: float,
-              state: MotionState) -> BodyLoad:
+def body_load(body: Body, virtual: np.ndarray, before: MotionState, after: MotionState, dt: float) -> BodyLoad:
     """F_dyn = F_virtual + M_int (U^{n+1} - U^n)/dt and the coefficients C = F / (0.5 rho0 U^2 L)."""
     ax = (after.u - before.u) / dt
     ay = (after.v - before.v) / dt
@@ -104,7 +103,7 @@ def body_load(body: Body, virtual: np.ndarray, before: MotionState, after: Motio
     fy = virtual[1] + body.enclosed_mass * ay
     q = 0.5 * body.reference_velocity**2 * body.reference_length
     return BodyLoad(fx, fy, float(virtual[0]), float(virtual[1]), float(virtual[2] + body.enclosed_inertia * alpha),
-                    fx / q, fy / q, state.x, state.y, state.u, state.v)
+                    fx / q, fy / q, after.x, after.y, after.u, after.v)
 
 
 def load_columns(bodies: list[Body]) -> list[str]:

@@ -55,10 +55,6 @@ class ParticleSet:
     def n(self) -> int:
         return self.x.shape[0]
 
-    @property
-    def is_fluid(self) -> np.ndarray:
-        return self.kind == FLUID
-
     def count(self, kind: int) -> int:
         return int(np.count_nonzero(self.kind == kind))
 

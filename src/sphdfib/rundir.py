@@ -58,9 +58,9 @@ class RunDirectory:
         self.resume = resume
         if resume and overwrite:
             raise RunDirectoryError("--resume and --overwrite exclude each other")
-        exists = self.path.exists() and any(self.path.iterdir()) if self.path.is_dir() else self.path.exists()
         if self.path.exists() and not self.path.is_dir():
             raise RunDirectoryError(f"{self.path}: exists and is not a directory")
+        exists = self.path.is_dir() and any(self.path.iterdir())
         if exists and not (resume or overwrite):
             raise RunDirectoryError(
                 f"{self.path}: the run directory exists and is not empty; pass --resume to continue it "
@@ -105,7 +105,7 @@ class RunDirectory:
                 sim = Simulation(case, ParticleSet.from_state(arrays), t=meta["t"], step=meta["step"])
                 sim.dt = meta["dt"]
                 sim.wall_seconds = meta.get("wall_seconds", 0.0)
-                sim._last_extremes = tuple(meta.get("last_extremes", (0.0, 0.0, 0.0)))
+                sim.last_extremes = tuple(meta.get("last_extremes", (0.0, 0.0, 0.0)))
                 resume_time = sim.t
                 log.info("resuming %s from %s (step %d, t = %.6g)", self.path, ckpt.name, sim.step, sim.t)
         sim = sim or Simulation(case)
@@ -179,7 +179,7 @@ class RunDirectory:
 
     def write_checkpoint(self, sim: Simulation) -> Path:
         meta = {"step": sim.step, "t": sim.t, "dt": sim.dt, "wall_seconds": sim.wall_seconds,
-                "last_extremes": list(sim._last_extremes), "sphdfib_version": __version__}
+                "last_extremes": list(sim.last_extremes), "sphdfib_version": __version__}
         path = save_checkpoint(checkpoint_path(self.path / "checkpoints", sim.step), sim.ps.state(), meta)
         prune_checkpoints(self.path / "checkpoints", keep=2)
         return path

@@ -56,7 +56,7 @@ class _Progress:
         if now - self.last < (0.5 if self.bar else self.every):
             return
         self.last = now
-        umax, _, drho = sim._last_extremes
+        umax, _, drho = sim.last_extremes
         if self.bar is not None:
             self.bar.update(self.task, completed=sim.t,
                             info=f"step {sim.step}  max|u| {umax:.3g}  drho {drho:.2e}")

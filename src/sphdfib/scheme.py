@@ -167,7 +167,7 @@ class DeltaSPHScheme:
             virtual_force_sums(ps.kind, ps.body, ps.mass, ps.fvx, ps.fvy, ps.x, ps.y, states,
                                g.period_x, g.period_y, self._virtual)
             before = [b.motion.state(t) for b in self.bodies]
-            self.loads = [body_load(b, self._virtual[k], before[k], after[k], dt, after[k])
+            self.loads = [body_load(b, self._virtual[k], before[k], after[k], dt)
                           for k, b in enumerate(self.bodies)]
         if timer.enabled:
             timer.mark("integrate", t0)

@@ -85,7 +85,7 @@ class Simulation:
         self.callbacks: list[Callback] = []
         self.wall_start = time.perf_counter()
         self.wall_seconds = 0.0
-        self._last_extremes = (0.0, 0.0, 0.0)
+        self.last_extremes = (0.0, 0.0, 0.0)
 
     # ------------------------------------------------------------------ schedule
     def add_callback(self, func, *, steps: int = 0, interval: float = 0.0, times=(), name: str = "") -> Callback:
@@ -121,7 +121,7 @@ class Simulation:
     def next_dt(self) -> float:
         if not self.case.numerics.adaptive_time_step or self.step == 0:
             return self.case.dt
-        umax, amax, _ = self._last_extremes
+        umax, amax, _ = self.last_extremes
         return self.case.stable_dt(max_speed=umax, max_accel=amax)
 
     def advance(self) -> None:
@@ -141,13 +141,13 @@ class Simulation:
         self.step += 1
         self.t = self.step * self.dt if not self.case.numerics.adaptive_time_step else self.t + self.dt
         ps = self.ps
-        self._last_extremes = fluid_extremes(ps.u, ps.v, ps.ax, ps.ay, ps.rho, ps.kind)
+        self.last_extremes = fluid_extremes(ps.u, ps.v, ps.ax, ps.ay, ps.rho, ps.kind)
         self.check_health()
 
     def check_health(self) -> None:
         """Stop with a diagnosis on NaN/Inf, a density error beyond the limit or a dt collapse."""
         ps = self.ps
-        umax, _, drho = self._last_extremes
+        umax, _, drho = self.last_extremes
         if not (math.isfinite(umax) and math.isfinite(drho)) or drho > self.case.numerics.max_density_error \
                 or not np.isfinite(ps.x[0]):
             bad = ~(np.isfinite(ps.rho) & np.isfinite(ps.u) & np.isfinite(ps.v) & np.isfinite(ps.x) & np.isfinite(ps.y))
