@@ -48,7 +48,7 @@ class CaseInfo(_Model):
                       description="short name of the case, used in file names and plot titles")
     description: str = Field("", max_length=2000, description="free text")
     reference: Literal["none", "poiseuille", "couette", "taylor_green", "hydrostatic", "ghia1982", "dutsch1998",
-                       "towed_cylinder_re40"] = Field(
+                       "towed_cylinder_re40", "standing_wave", "dam_break"] = Field(
         "none", description="analytic solution or data set that `sphdfib post` compares against")
 
 
@@ -82,6 +82,8 @@ class Domain(_Model):
     periodic_y: bool = False
     fill_height: Positive | None = Field(
         None, description="water depth for a free-surface case; the box is filled completely if absent")
+    fill_length: Positive | None = Field(
+        None, description="length of the water column from the left end (a dam break); the whole length if absent")
 
 
 class Fluid(_Model):
@@ -90,10 +92,40 @@ class Fluid(_Model):
     reference_velocity: Positive = Field(1.0, description="U_ref for Re and coefficients")
     reference_length: Positive = Field(1.0, description="L_ref for Re and coefficients")
     gravity: Vector = Field((0.0, 0.0), description="gravitational acceleration (g*, non-dimensional)")
+    froude: Positive | None = Field(
+        None, description="Fr = U_ref / sqrt(g L_ref): gravity (0, -U_ref^2/(Fr^2 L_ref)) instead of fluid.gravity "
+        "(method.md section 1)")
     body_force: Vector = Field((0.0, 0.0), description="uniform body force per unit mass")
-    initial_condition: Literal["rest", "uniform", "taylor_green"] = "rest"
+    initial_condition: Literal["rest", "uniform", "taylor_green", "standing_wave"] = "rest"
     initial_velocity: Vector = Field((0.0, 0.0), description="velocity of the 'uniform' initial condition")
     taylor_green_amplitude: Positive = Field(1.0, description="U of the Taylor-Green vortex")
+    wave_amplitude: Positive = Field(
+        0.01, description="standing_wave: amplitude a of the initial surface y = H + a cos(k x)")
+    wave_mode: Annotated[int, Field(ge=1, le=100)] = Field(
+        1, description="standing_wave: number of half wavelengths across the tank, k = mode pi / L")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _gravity_from_froude(cls, data: Any):
+        """Fr = U/sqrt(g L) sets the gravity; a resolved case holds both, and they must agree."""
+        if not isinstance(data, dict) or data.get("froude") is None:
+            return data
+        fr, u, length = data["froude"], data.get("reference_velocity", 1.0), data.get("reference_length", 1.0)
+        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0 for v in (fr, u, length)):
+            return data  # the field validators name the bad value
+        g = (0.0, -u * u / (fr * fr * length))
+        given = data.get("gravity")
+        if given is None or tuple(given) == (0.0, 0.0):
+            return {**data, "gravity": g}
+        try:
+            same = math.isclose(float(given[0]), 0.0, abs_tol=1e-12) and math.isclose(float(given[1]), g[1],
+                                                                                         rel_tol=1e-12)
+        except (TypeError, ValueError, IndexError):
+            return data
+        if not same:
+            raise ValueError(f"fluid.froude = {fr:g} gives gravity (0, {g[1]:.6g}); fluid.gravity = {list(given)} "
+                             "disagrees: give one of them")
+        return data
 
     @model_validator(mode="after")
     def _one_viscosity(self):
@@ -141,8 +173,57 @@ class Numerics(_Model):
     force_cfl: Annotated[float, Field(gt=0.0, le=0.5)] = 0.25
 
 
+class Tank(_Model):
+    """Tank builder for a body beneath a free surface (method.md sections 1 and 7).
+
+    It sets the domain (length, depth + headroom, fill_height = depth), the bottom and side walls,
+    the centre of the body from the gap H/D, and the damping zones. Unless given, the zones are
+    one radiated wavelength long and the body keeps ``clearance`` wavelengths from them; the
+    wavelength solves the finite-depth dispersion relation w^2 = g k tanh(k H_w) at the harmonic
+    ``wave_harmonic`` of the body's oscillation. A resolved case.toml keeps [tank] and the values
+    it derived; they must agree when it is read again.
+    """
+
+    depth: Positive = Field(..., description="still-water depth H_w")
+    gap_over_diameter: Positive = Field(..., description="gap H/D between the free surface and the body")
+    gap_to: Literal["top", "centre"] = Field(
+        "top", description="H measured from the still surface to the top of the body or to its centre")
+    body: str | None = Field(None, description="the body placed from the gap (default: the only body)")
+    body_x: Positive | None = Field(None, description="mean x of the body centre (default: the middle of the tank)")
+    length: Positive | None = Field(None, description="tank length (default: zones and clearances, see above)")
+    headroom: Positive | None = Field(None, description="height of the box above the still water (default depth/2)")
+    damping_length: Annotated[float, Field(ge=0.0)] | None = Field(
+        None, description="length of each damping zone (default: one radiated wavelength; 0: no damping)")
+    damping_strength: Annotated[float, Field(gt=0.0, le=1000.0)] = Field(
+        10.0, description="R_max of the damping zones (method.md section 7)")
+    wave_harmonic: Annotated[int, Field(ge=1, le=4)] | None = Field(
+        None, description="harmonic of the oscillation frequency whose wavelength sizes the zones (default: 1 "
+        "for KC < 5, 2 otherwise: the radiated waves of the source work)")
+    clearance: Annotated[float, Field(ge=0.0, le=10.0)] = Field(
+        2.0, description="distance from the body's path to each zone, in radiated wavelengths")
+
+
+class Damping(_Model):
+    """Damping zones at the tank ends (DualSPHysics JDsDamping): in a zone of length L_d the velocity
+    is multiplied by max(0, 1 - dt R_max (d/L_d)^2) every step, d the depth into the zone."""
+
+    left: Annotated[float, Field(ge=0.0)] = Field(0.0, description="zone length from the left end (0: none)")
+    right: Annotated[float, Field(ge=0.0)] = Field(0.0, description="zone length from the right end (0: none)")
+    strength: Annotated[float, Field(gt=0.0, le=1000.0)] = Field(10.0, description="R_max")
+
+
+class GaugeSpec(_Model):
+    """A wave gauge: free-surface elevation above the still water at x, written to gauges.csv."""
+
+    x: float = Field(..., description="position (relative to the body's mean centre if body is set)")
+    body: str | None = Field(None, description="body whose mean centre x is relative to")
+
+
 class Time(_Model):
-    end: Positive = Field(..., description="end time")
+    end: Positive = Field(..., description="end time (derived from periods when that is given)")
+    periods: Positive | None = Field(
+        None, description="end time in periods of the harmonic body (output.phases_body or the only one): "
+        "end = periods x T, T = KC D / U_m; a sweep over KC keeps the same number of periods")
     max_steps: Annotated[int, Field(gt=0)] | None = Field(None, description="stop after this many steps")
 
 
@@ -156,6 +237,8 @@ class Output(_Model):
         "harmonic body, in every period after phases_after (for vorticity and streamlines at phases)")
     phases_body: str | None = Field(None, description="the harmonic body of particles_at_phases (default: the only one)")
     phases_after: Annotated[float, Field(ge=0.0)] = Field(0.0, description="particles_at_phases only after this time")
+    gauges_every: Annotated[int, Field(ge=1)] | None = Field(
+        None, description="steps between gauges.csv rows (default: timeseries_every)")
     particle_format: Literal["vtkhdf", "vtu"] = "vtkhdf"
     log_every: Annotated[float, Field(gt=0.0)] = Field(10.0, description="wall seconds between log lines")
 
@@ -239,10 +322,26 @@ class Case(_Model):
         default_factory=dict, description="immersed bodies by name")
     probes: dict[Annotated[str, Field(pattern=r"^[A-Za-z0-9_.\-]+$", max_length=40)], ProbeSpec] = Field(
         default_factory=dict, description="line probes by name, written to probes/<name>.csv")
+    gauges: dict[Annotated[str, Field(pattern=r"^[A-Za-z][A-Za-z0-9_]*$", max_length=40)], GaugeSpec] = Field(
+        default_factory=dict, description="wave gauges by name, columns of gauges.csv")
+    tank: Tank | None = None
+    damping: Damping | None = None
     fluid: Fluid
     numerics: Numerics
     time: Time
     output: Output = Output()
+
+    @model_validator(mode="before")
+    @classmethod
+    def _build_tank(cls, data: Any):
+        """Expand [tank] into the domain, walls, body centre and damping zones (tank.py)."""
+        from .tank import expand_periods, expand_tank
+
+        if isinstance(data, dict) and isinstance(data.get("tank"), dict):
+            data = expand_tank(data)
+        if isinstance(data, dict) and isinstance(data.get("time"), dict) and data["time"].get("periods") is not None:
+            data = expand_periods(data)
+        return data
 
     @model_validator(mode="after")
     def _consistent(self):
@@ -266,6 +365,34 @@ class Case(_Model):
                 raise ValueError("domain.fill_height (a free surface) needs domain.periodic_y = false")
             if w.bottom is None:
                 raise ValueError("domain.fill_height (a free surface) needs walls.bottom")
+        if d.fill_length is not None and d.fill_length > d.length:
+            raise ValueError(f"domain.fill_length = {d.fill_length:g} exceeds domain.length = {d.length:g}")
+        if d.fill_length is not None and d.fill_height is None:
+            raise ValueError("domain.fill_length (a water column) needs domain.fill_height")
+        if d.fill_length is not None and d.periodic_x:
+            raise ValueError("domain.fill_length (a water column) needs domain.periodic_x = false")
+        f = self.fluid
+        if f.initial_condition == "standing_wave":
+            if d.fill_height is None or self.g_magnitude == 0.0:
+                raise ValueError("fluid.initial_condition = 'standing_wave' needs domain.fill_height and gravity")
+            if f.wave_amplitude >= 0.5 * d.fill_height or d.fill_height + f.wave_amplitude > d.height:
+                raise ValueError(f"fluid.wave_amplitude = {f.wave_amplitude:g} must be below half the depth "
+                                 f"({0.5 * d.fill_height:g}) and keep the crest inside domain.height = {d.height:g}")
+        if self.damping is not None:
+            zone = self.damping
+            if d.periodic_x and (zone.left > 0 or zone.right > 0):
+                raise ValueError("damping: zones at the tank ends need domain.periodic_x = false")
+            if zone.left + zone.right >= d.length:
+                raise ValueError(f"damping: the zones ({zone.left:g} + {zone.right:g}) are as long as the tank "
+                                 f"(domain.length = {d.length:g}): the tank is shorter than its damping zones")
+        for name, gauge in self.gauges.items():
+            if d.fill_height is None:
+                raise ValueError(f"gauges.{name}: a wave gauge needs a free surface (domain.fill_height)")
+            if gauge.body is not None and gauge.body not in self.bodies:
+                raise ValueError(f"gauges.{name}.body: no body named {gauge.body!r} (bodies: {sorted(self.bodies)})")
+            x = gauge.x + (self.bodies[gauge.body].centre[0] if gauge.body is not None else 0.0)
+            if not 0.0 <= x <= d.length:
+                raise ValueError(f"gauges.{name}.x: the gauge is at x = {x:g}, outside the tank 0..{d.length:g}")
         n_estimate = (d.length / dx + 8) * (d.height / dx + 8)
         if n_estimate > MAX_PARTICLES:
             raise ValueError(f"numerics.spacing = {dx:g} gives about {n_estimate:.3g} particles for a "
@@ -291,7 +418,7 @@ class Case(_Model):
                     raise ValueError(f"probes.{name}.phases: body {pr.body!r} has no harmonic motion")
         if self.output.particles_at_phases:
             self.phase_body  # raises with the field named when there is no harmonic body to follow
-        if self.fluid.initial_condition == "taylor_green" and not (d.periodic_x and d.periodic_y):
+        if f.initial_condition == "taylor_green" and not (d.periodic_x and d.periodic_y):
             raise ValueError("fluid.initial_condition = 'taylor_green' needs a doubly periodic domain")
         if self.numerics.time_step is not None and self.numerics.time_step > self.stable_dt() * (1 + 1e-12):
             raise ValueError(f"numerics.time_step = {self.numerics.time_step:g} exceeds the stability limit "
@@ -319,6 +446,11 @@ class Case(_Model):
             raise ValueError(f"output.phases_body: {name!r} is not a body with a harmonic motion "
                              f"(harmonic bodies: {harmonic})")
         return name
+
+    def gauge_x(self, name: str) -> float:
+        """Absolute x of a wave gauge."""
+        gauge = self.gauges[name]
+        return gauge.x + (self.bodies[gauge.body].centre[0] if gauge.body is not None else 0.0)
 
     @property
     def dx(self) -> float:

@@ -200,6 +200,9 @@ def sweep(
     data_dir: Annotated[Optional[Path], typer.Option(
         "--data-dir", help="reference data folder for the post-processing; default $SPHDFIB_DATA_DIR")] = None,
     dry_run: Annotated[bool, typer.Option("--dry-run", help="list the points and the estimated time only")] = False,
+    overrides: Annotated[Optional[list[str]], typer.Option(
+        "--set", help="section.key=value added to the sweep's [set] for every point, e.g. numerics.spacing=0.05 "
+        "(repeatable)")] = None,
     verbose: Annotated[bool, typer.Option("--verbose", "-v")] = False,
 ):
     """Run a parameter sweep: one run directory per point, on dask.distributed; resumable."""
@@ -209,7 +212,7 @@ def sweep(
     from .sweep import SweepError, load_sweep, plan_workers, point_state, run_sweep
 
     try:
-        sw = load_sweep(sweep_file)
+        sw = load_sweep(sweep_file, overrides or [])
     except SweepError as exc:
         _fail(str(exc))
     root = out_dir or Path("sweeps") / sw.name

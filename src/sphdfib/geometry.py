@@ -33,12 +33,38 @@ def lattice(x0: float, x1: float, y0: float, y1: float, dx: float) -> tuple[np.n
 
 
 def _fill_height_lattice(case: Case) -> tuple[np.ndarray, np.ndarray]:
-    d, dx = case.domain, case.dx
+    """The water: the lattice up to fill_height (a whole number of spacings), over fill_length.
+
+    A standing wave stretches each lattice column to its initial surface, y -> y (H + eta(x))/H
+    with eta = a cos(k x), so the surface is smooth at any spacing (cutting the lattice at the
+    surface would move it in steps of dx); the particle volumes are scaled by the same factor
+    (``fill_volume_scale``)."""
+    d, dx, f = case.domain, case.dx, case.fluid
     depth = case.water_depth
     ny = int(math.floor(depth / dx + 1e-9))
     if ny < 1:
         raise CaseError("domain.fill_height is less than one particle spacing")
-    return lattice(0.0, d.length, 0.0, ny * dx, dx)
+    length = d.fill_length if d.fill_length is not None else d.length
+    if int(round(length / dx)) < 1:
+        raise CaseError("domain.fill_length is less than one particle spacing")
+    x, y = lattice(0.0, length, 0.0, ny * dx, dx)
+    if f.initial_condition != "standing_wave":
+        return x, y
+    return x, y * fill_volume_scale(case, x)
+
+
+def fill_volume_scale(case: Case, x: np.ndarray) -> np.ndarray | float:
+    """Volume factor (H + eta(x))/H of the stretched standing-wave columns, 1 otherwise."""
+    if case.fluid.initial_condition != "standing_wave":
+        return 1.0
+    depth = int(math.floor(case.water_depth / case.dx + 1e-9)) * case.dx
+    return (depth + standing_wave_surface(case, x)) / depth
+
+
+def standing_wave_surface(case: Case, x: np.ndarray) -> np.ndarray:
+    """Initial elevation a cos(k x), k = mode pi / L, of the standing-wave initial condition."""
+    f = case.fluid
+    return f.wave_amplitude * np.cos(f.wave_mode * math.pi / case.domain.length * x)
 
 
 def wall_blocks(case: Case) -> list[tuple[str, np.ndarray, np.ndarray]]:
@@ -83,6 +109,20 @@ def hydrostatic_density(case: Case, y: np.ndarray) -> np.ndarray:
     return 1.0 + g * np.clip(depth - y, 0.0, None) / case.c0**2
 
 
+def standing_wave_density(case: Case, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """rho = 1 + p/c0^2 of a linear standing wave at rest (its extreme of elevation):
+
+        p = g (H - y) + g a cos(k x) cosh(k y) / cosh(k H)        (y from the bottom)
+
+    the hydrostatic pressure plus the dynamic pressure of the mode, which makes p = g eta on the
+    displaced surface."""
+    f, g = case.fluid, case.g_magnitude
+    depth = case.water_depth
+    k = f.wave_mode * math.pi / case.domain.length
+    p = g * (depth - y) + g * f.wave_amplitude * np.cos(k * x) * np.cosh(k * y) / np.cosh(k * depth)
+    return 1.0 + np.clip(p, 0.0, None) / case.c0**2
+
+
 def build_particles(case: Case, bodies: list[Body] | None = None) -> ParticleSet:
     """All particles of a case: fluid first, then the wall blocks, then the bodies.
 
@@ -120,6 +160,8 @@ def build_particles(case: Case, bodies: list[Body] | None = None) -> ParticleSet
         kinds.append(np.full(xw.size, WALL))
     n_no_body = sum(a.size for a in xs)
     vols = [np.full(n_no_body, dx * dx)]
+    if case.domain.fill_height is not None:
+        vols[0][: xf.size] *= fill_volume_scale(case, xf)
     xr, yr = [np.concatenate(xs)], [np.concatenate(ys)]
     for index, bx, by, bvol, px, py, pu, pv in body_blocks:
         xs.append(px)
@@ -137,6 +179,8 @@ def build_particles(case: Case, bodies: list[Body] | None = None) -> ParticleSet
     u = np.where(is_fluid, np.concatenate([uf] + [np.zeros(a.size) for a in xs[1:]]), us)
     v = np.where(is_fluid, np.concatenate([vf] + [np.zeros(a.size) for a in xs[1:]]), vs)
     rho = hydrostatic_density(case, y)
+    if case.fluid.initial_condition == "standing_wave":
+        rho[: xf.size] = standing_wave_density(case, xf, yf)
     if case.fluid.initial_condition == "taylor_green":
         rho[: xf.size] = 1.0 + pf / case.c0**2
     mass = np.concatenate(vols) * rho  # lattice volume dx^2, body-conforming volumes in bodies
@@ -218,6 +262,13 @@ def check_body_placement(case: Case, bodies: list[Body]) -> None:
         if case.domain.fill_height is not None and (cy + r).max() > case.domain.fill_height:
             raise CaseError(f"bodies.{b.name}: the body rises above the free surface "
                             f"(domain.fill_height = {case.domain.fill_height:g})")
+        zone = case.damping
+        if zone is not None and (zone.left > 0 or zone.right > 0):
+            lo, hi = cx - r, cx + r
+            if (zone.left > 0 and lo.min() < zone.left) or (zone.right > 0 and hi.max() > d.length - zone.right):
+                raise CaseError(f"bodies.{b.name}: the body's path ({lo.min():.4g} <= x <= {hi.max():.4g}) enters a "
+                                f"damping zone (damping.left = {zone.left:g}, damping.right = {zone.right:g} from "
+                                f"the ends of a tank {d.length:g} long)")
     names = list(track)
     for i, a in enumerate(names):
         for b in names[i + 1:]:

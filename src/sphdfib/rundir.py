@@ -27,6 +27,7 @@ from .io import (CSVSeriesWriter, ParticleWriter, PVDWriter, atomic_write_text, 
                  latest_checkpoint, load_checkpoint, prune_checkpoints, read_step, read_times,
                  save_checkpoint)
 from .particles import ParticleSet
+from .gauges import WaveGauges
 from .probes import LineProbe, phase_times
 from .simulation import Simulation
 
@@ -122,7 +123,7 @@ class RunDirectory:
         self._write_provenance(sim)
         resume_arg = resume_time if (resume_time is not None and resume_time >= 0) else None
         if resume_time is not None and resume_time < 0:
-            for stale in ("timeseries.csv", "particles.vtkhdf", "particles.pvd"):
+            for stale in ("timeseries.csv", "gauges.csv", "particles.vtkhdf", "particles.pvd"):
                 (self.path / stale).unlink(missing_ok=True)
         ts_path = self.path / "timeseries.csv"
         self.timeseries = CSVSeriesWriter(ts_path, sim.columns,
@@ -140,6 +141,11 @@ class RunDirectory:
         # a resumed run wrote the outputs at and before its checkpoint time: schedules start after it
         resumed = resume_arg is not None
         sim.add_callback(self.write_timeseries, steps=out.timeseries_every, name="timeseries")
+        self.gauges = None
+        self._last_gauge_step = sim.step if resume_arg is not None else -1
+        if case.gauges:
+            self.gauges = WaveGauges(self.path, case, resume_time=resume_arg)
+            sim.add_callback(self.write_gauges, steps=out.gauges_every or out.timeseries_every, name="gauges")
         if out.particles_every > 0:
             cb = sim.add_callback(self.write_particles, interval=out.particles_every, name="particles")
             if resumed:
@@ -172,6 +178,12 @@ class RunDirectory:
             return
         self.timeseries.append(sim.diagnostics())
         self._last_row_step = sim.step
+
+    def write_gauges(self, sim: Simulation) -> None:
+        if sim.step == self._last_gauge_step:
+            return
+        self.gauges(sim)
+        self._last_gauge_step = sim.step
 
     def write_particles(self, sim: Simulation) -> None:
         if sim.step == self._last_snapshot_step:
@@ -208,11 +220,13 @@ class RunDirectory:
             if status != "interrupted":
                 if self._last_row_step != sim.step:
                     self.write_timeseries(sim)
+                if self.gauges is not None and self._last_gauge_step != sim.step:
+                    self.write_gauges(sim)
                 if self._last_snapshot_step != sim.step:
                     self.write_particles(sim)
             self.write_checkpoint(sim)
         finally:
-            for w in (self.timeseries, self.particles, *getattr(self, "probes", [])):
+            for w in (self.timeseries, self.particles, getattr(self, "gauges", None), *getattr(self, "probes", [])):
                 if w is not None:
                     w.close()
             self.provenance.update({"end_time": _now(), "status": status})
@@ -272,14 +286,12 @@ class RunData:
 
     def timeseries(self) -> dict[str, np.ndarray]:
         """Columns of timeseries.csv as float arrays (a last row torn by a kill is ignored)."""
-        import io
+        return _read_series(self.path / "timeseries.csv")
 
-        text = (self.path / "timeseries.csv").read_text()
-        if not text.endswith("\n"):
-            text = text[: text.rfind("\n") + 1]
-        data = np.genfromtxt(io.StringIO(text), delimiter=",", names=True, dtype=float)
-        data = np.atleast_1d(data)
-        return {name: np.asarray(data[name]) for name in data.dtype.names}
+    def gauges(self) -> dict[str, np.ndarray] | None:
+        """Columns of gauges.csv (t and the elevation of each gauge), None without gauges."""
+        path = self.path / "gauges.csv"
+        return _read_series(path) if path.is_file() else None
 
     @property
     def particle_file(self) -> Path:
@@ -299,6 +311,16 @@ class RunData:
         if self.particle_file.suffix == ".vtkhdf":
             return read_step(self.particle_file, index)
         return _read_vtu_snapshot(self.particle_file, index)
+
+
+def _read_series(path: Path) -> dict[str, np.ndarray]:
+    import io
+
+    text = path.read_text()
+    if not text.endswith("\n"):
+        text = text[: text.rfind("\n") + 1]
+    data = np.atleast_1d(np.genfromtxt(io.StringIO(text), delimiter=",", names=True, dtype=float))
+    return {name: np.asarray(data[name]) for name in data.dtype.names}
 
 
 def _read_vtu_snapshot(pvd: Path, index: int):

@@ -9,6 +9,7 @@
        particles (eta > 0), corrector u^{n+1}
     7. pass 3: continuity with u^{n+1}; density update; drift of the fluid particles; bodies
        placed rigidly at t^{n+1}; body loads from the virtual force
+    8. damping zones at the tank ends (physics/damping.py) on the fluid velocity u^{n+1}
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from .integrate import continuity_velocity, predict_and_force, update_density_an
 from .kernels import kernel_alpha, wendland_c2
 from .neighbours import CellGrid
 from .particles import WALL, ParticleSet
+from .physics.damping import damp_velocity
 from .physics.eos import equation_of_state
 from .physics.renormalise import renormalisation_pass
 from .physics.rates import continuity_pass, momentum_pass
@@ -79,6 +81,10 @@ class DeltaSPHScheme:
         self.inv_w_dx = 1.0 / wendland_c2(case.dx, self.inv_h, self.alpha)
         self.max_shift = 0.1 * case.dx
         self.gravity = g
+        zone = case.damping
+        self.damping = None
+        if zone is not None and (zone.left > 0 or zone.right > 0):
+            self.damping = (zone.left, case.domain.length - zone.right, zone.right, zone.strength)
         self.timer = PhaseTimer()
 
     def update_pressure(self, ps: ParticleSet) -> None:
@@ -174,5 +180,7 @@ class DeltaSPHScheme:
             before = [b.motion.state(t) for b in self.bodies]
             self.loads = [body_load(b, self._virtual[k], before[k], after[k], dt)
                           for k, b in enumerate(self.bodies)]
+        if self.damping is not None:
+            damp_velocity(ps.x, ps.u, ps.v, ps.kind, *self.damping, dt)
         if timer.enabled:
             timer.mark("integrate", t0)

@@ -82,6 +82,10 @@ class Sweep:
     fixed: dict[str, Any]
     points: list[Point] = field(default_factory=list)
     source: str = ""
+    #: phase (degrees) of the flow-pattern map's snapshots, for a harmonic body; None: the last snapshot
+    map_phase: float | None = None
+    #: half-width of the map's window round a body, in body sizes (0: the whole domain)
+    map_window: float = 0.0
 
 
 def _toml_literal(value: Any) -> str:
@@ -108,8 +112,11 @@ def _point_name(values: dict[str, Any]) -> str:
     return name
 
 
-def load_sweep(path: str | Path) -> Sweep:
-    """Read and validate a sweep file and every case it expands to (no compute)."""
+def load_sweep(path: str | Path, overrides: list[str] | None = None) -> Sweep:
+    """Read and validate a sweep file and every case it expands to (no compute).
+
+    ``overrides`` (``section.key=value``, as ``--set``) are added to the sweep's [set], e.g. a
+    resolution: ``numerics.spacing=0.05``; an override of an axis is an error."""
     path = Path(path)
     try:
         raw = path.read_bytes()
@@ -127,9 +134,17 @@ def load_sweep(path: str | Path) -> Sweep:
     head = data.get("sweep")
     if not isinstance(head, dict):
         raise SweepError(f"{path}: the [sweep] section (name, base) is missing")
-    extra = set(head) - {"name", "base", "description"}
+    extra = set(head) - {"name", "base", "description", "map_phase", "map_window"}
     if extra:
-        raise SweepError(f"{path}: unknown key(s) sweep.{', sweep.'.join(sorted(extra))}; allowed: name, base, description")
+        raise SweepError(f"{path}: unknown key(s) sweep.{', sweep.'.join(sorted(extra))}; allowed: name, base, "
+                         "description, map_phase, map_window")
+    map_phase = head.get("map_phase")
+    if map_phase is not None and (not isinstance(map_phase, (int, float)) or isinstance(map_phase, bool)
+                                  or not 0.0 <= map_phase < 360.0):
+        raise SweepError(f"sweep.map_phase: {map_phase!r} must be a phase in degrees, 0 <= phase < 360")
+    map_window = head.get("map_window", 0.0)
+    if not isinstance(map_window, (int, float)) or isinstance(map_window, bool) or not 0.0 <= map_window <= 1000.0:
+        raise SweepError(f"sweep.map_window: {map_window!r} must be a number of body sizes, 0 <= window <= 1000")
     name = head.get("name", path.stem)
     if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_.-]{1,80}", name):
         raise SweepError(f"sweep.name: {name!r} must be 1-80 letters, digits, '_', '.' or '-'")
@@ -146,6 +161,14 @@ def load_sweep(path: str | Path) -> Sweep:
     fixed = _flatten(data.get("set", {}))
     if not isinstance(fixed, dict):
         raise SweepError("set: must be a table of dotted case fields")
+    from .case import parse_override
+
+    for item in overrides or []:
+        try:
+            keys, value = parse_override(item)
+        except CaseError as exc:
+            raise SweepError(str(exc)) from None
+        fixed[".".join(keys)] = value
     for key, value in list(axes.items()) + [(k, [v]) for k, v in fixed.items()]:
         for v in value if isinstance(value, list) else []:
             if not _plain(v):
@@ -168,7 +191,11 @@ def load_sweep(path: str | Path) -> Sweep:
     n = math.prod(len(v) for v in axes.values())
     if n > MAX_POINTS:
         raise SweepError(f"axes: {n} points (> {MAX_POINTS}); split the sweep")
-    sweep = Sweep(name, base, {k: list(v) for k, v in axes.items()}, dict(fixed), source=raw.decode("utf-8"))
+    source = raw.decode("utf-8")
+    if overrides:
+        source += "\n# added on the command line (sphdfib sweep --set):\n" + "".join(f"#   {o}\n" for o in overrides)
+    sweep = Sweep(name, base, {k: list(v) for k, v in axes.items()}, dict(fixed), source=source,
+                  map_phase=None if map_phase is None else float(map_phase), map_window=float(map_window))
     fixed_overrides = [f"{k}={_toml_literal(v)}" for k, v in fixed.items()]
     names = set()
     for combo in itertools.product(*axes.values()):
@@ -179,10 +206,11 @@ def load_sweep(path: str | Path) -> Sweep:
             case_data = apply_overrides(read_toml(base), overrides)
             case_data.setdefault("case", {})["name"] = f"{name}_{point}"[:80]
             out = case_data.setdefault("output", {})
-            if not out.get("checkpoint_every") and isinstance(case_data.get("time", {}).get("end"), (int, float)):
-                # a point whose worker is killed resumes from its last checkpoint, not from t = 0
-                out["checkpoint_every"] = float(case_data["time"]["end"]) / CHECKPOINTS_PER_RUN
             case = parse_case(case_data, f"{path} point {point}")
+            if not out.get("checkpoint_every"):
+                # a point whose worker is killed resumes from its last checkpoint, not from t = 0
+                out["checkpoint_every"] = case.time.end / CHECKPOINTS_PER_RUN
+                case = parse_case(case_data, f"{path} point {point}")
         except CaseError as exc:
             raise SweepError(f"point {point} ({', '.join(f'{k} = {v!r}' for k, v in values.items())}): {exc}") from None
         if point in names:
@@ -525,7 +553,25 @@ def point_scalars(run_dir: Path) -> dict[str, float]:
             for k, v in (entry.get("morison") or {}).items():
                 if isinstance(v, (int, float)):
                     values[f"{body}_morison_{k}"] = float(v)
+            for comp, spec in (entry.get("spectra") or {}).items():
+                values.update(_spectrum_scalars(f"{body}_spectrum_{comp}", spec))
+        for gauge, entry in s.get("details", {}).get("gauges", {}).items():
+            values.update(_spectrum_scalars(f"eta_{gauge}", entry.get("spectrum") or {}))
+            for k, v in (entry.get("wave_amplitude") or {}).items():
+                if isinstance(v, (int, float)) and k != "periods":
+                    values[f"eta_{gauge}_amplitude_{k}"] = float(v)
     return values
+
+
+def _spectrum_scalars(prefix: str, spec: dict) -> dict[str, float]:
+    """mean, rms, rms about the mean, harmonics 1-4 and the dominant harmonic of a spectrum summary."""
+    out = {}
+    for k in ("mean", "rms", "rms_about_mean", "dominant_harmonic"):
+        if isinstance(spec.get(k), (int, float)):
+            out[f"{prefix}_{k}"] = float(spec[k])
+    for n, a in enumerate(spec.get("harmonics") or [], start=1):
+        out[f"{prefix}_h{n}"] = float(a) if isinstance(a, (int, float)) else float("nan")
+    return out
 
 
 def aggregate(sweep: Sweep, root: Path) -> Path | None:

@@ -20,7 +20,10 @@ from matplotlib.figure import Figure
 __all__ = [
     "DPI",
     "plot_cavity_centrelines",
+    "plot_gauges",
+    "plot_spectra",
     "plot_channel_profiles",
+    "plot_dam_break_front",
     "plot_hydrostatic_pressure",
     "plot_particles",
     "plot_phase_fields",
@@ -383,4 +386,67 @@ def plot_phase_fields(panels: Sequence[dict], path: str | Path, case_name: str, 
     axes[0].set_ylabel("y")
     fig.colorbar(cf, ax=list(axes), label=r"$\omega_z L_{ref} / U_{ref}$", shrink=0.85)
     fig.suptitle(f"{case_name}: vorticity and streamlines around {body}", fontsize=10)
+    return _save(fig, path)
+
+
+# ---------------------------------------------------------------------------- spectra and gauges
+def plot_spectra(spectra: dict[str, dict], path: str | Path, case_name: str, *, max_harmonic: float = 6.0,
+                 title: str = "") -> Path:
+    """One panel per signal: the one-sided amplitude spectrum against f/f_osc (post/spectra.py),
+    with the harmonics 1-4 marked and the mean and rms in the legend."""
+    n = len(spectra)
+    fig = _figure(7.0, 2.3 * max(n, 1) + 0.6)
+    for k, (label, spec) in enumerate(spectra.items()):
+        ax = fig.add_subplot(n, 1, k + 1)
+        f, a = np.asarray(spec["f_over_fosc"]), np.asarray(spec["amplitude"])
+        keep = f <= max_harmonic
+        ax.plot(f[keep], a[keep], color="C0", lw=1.2,
+                label=f"mean {spec['mean']:.3g}, rms {spec['rms']:.3g}, rms about mean {spec['rms_about_mean']:.3g}")
+        for h, amp in enumerate(spec["harmonics"], start=1):
+            ax.plot([h], [amp], "o", color="C3", ms=4)
+        ax.set_ylabel(f"|{label}|")
+        ax.set_xlim(0, max_harmonic)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="upper right")
+        if k == n - 1:
+            ax.set_xlabel("f / f_osc")
+    p0 = next(iter(spectra.values())) if spectra else {}
+    fig.suptitle(title or f"{case_name}: amplitude spectra over {p0.get('periods', '?')} whole periods after "
+                 f"{p0.get('skip_periods', '?')} (boxcar, mean removed; dots: harmonics 1-4)", fontsize=9)
+    return _save(fig, path)
+
+
+def plot_gauges(gauges: dict[str, np.ndarray], path: str | Path, case_name: str, *,
+                period: float | None = None, length_label: str = "D") -> Path:
+    """Free-surface elevation against time at every wave gauge (t / T when a period is given)."""
+    fig = _figure(7.5, 3.6)
+    ax = fig.add_subplot(1, 1, 1)
+    t = np.asarray(gauges["t"])
+    tt = t / period if period else t
+    for name, eta in gauges.items():
+        if name != "t":
+            ax.plot(tt, eta, lw=1.0, label=name)
+    ax.set_xlabel("t / T" if period else "t")
+    ax.set_ylabel(f"elevation eta / {length_label}")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=4)
+    ax.set_title(f"{case_name}: free-surface elevation at the wave gauges")
+    return _save(fig, path)
+
+
+def plot_dam_break_front(T, Z, references: dict, path: str | Path, case_name: str) -> Path:
+    """Surge-front position Z = x/a against T = t sqrt(2g/a), with the experiments."""
+    fig = _figure(6.0, 4.2)
+    ax = fig.add_subplot(1, 1, 1)
+    ax.plot(T, Z, "-", color="C0", lw=1.5, label="sphdfib")
+    styles = {"koshizuka_oka_1996": ("o", "Koshizuka & Oka (1996)"), "martin_moyce_1952": ("s", "Martin & Moyce (1952)")}
+    for name, (tr, zr) in references.items():
+        marker, label = styles.get(name, ("^", name))
+        ax.plot(tr, zr, marker, mfc="none", ms=5, label=label)
+    ax.set_xlabel("T = t sqrt(2 g / a)")
+    ax.set_ylabel("Z = x_front / a")
+    ax.set_xlim(0, max(3.5, float(np.nanmax(T)) if len(T) else 3.5))
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(f"{case_name}: surge front of the collapsing column")
     return _save(fig, path)

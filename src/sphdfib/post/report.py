@@ -37,6 +37,12 @@ Metrics by reference (tolerances in :data:`TOLERANCES`):
 - ``hydrostatic``: ``pressure_error``: max |p - g (H - y)| / (g H) over the fluid particles
   deeper than 3h below the surface and farther than 3h from the walls, last snapshot;
   tolerance 0.02. ``max_speed``: max_fluid |u| / sqrt(g H) at the last snapshot; tolerance 0.01.
+  ``gauge_error``: max |eta| / dx over the wave gauges and all rows; tolerance 0.1.
+- ``standing_wave``: ``period_error``: |T - T_linear| / T_linear, T from the zero crossings of the
+  first gauge, T_linear from w^2 = g k tanh(k H); tolerance 0.01. The damping rate (fit of the
+  log of the crest heights) is reported in details.
+- ``dam_break``: ``front_error``: max over the snapshots with T = t sqrt(2 g / a) <= 3 of
+  |Z - Z_KO| / Z_KO, Z = x_front / a against Koshizuka & Oka (1996); tolerance 0.05.
 """
 
 from __future__ import annotations
@@ -72,6 +78,9 @@ TOLERANCES: dict[str, Any] = {
     "taylor_green_velocity_l1": 0.05,
     "hydrostatic_pressure": 0.02,
     "hydrostatic_max_speed": 0.01,
+    "hydrostatic_gauge": 0.1,
+    "standing_wave_period": 0.01,
+    "dam_break_front": 0.05,
 }
 
 
@@ -133,6 +142,8 @@ class _Context:
         self.ts: dict[str, np.ndarray] | None = None
         self.times: np.ndarray = np.zeros(0)
         self._snapshots: dict[int, tuple] = {}
+        self.spectra: dict[str, dict] = {}  # label -> amplitude_spectrum, for spectra.png
+        self.gauge_series: dict[str, np.ndarray] | None = None
 
     def snapshot(self, index: int = -1):
         i = int(index) % len(self.times) if len(self.times) else int(index)
@@ -468,6 +479,12 @@ def _validate_hydrostatic(ctx: _Context) -> None:
     ctx.metrics["max_speed"] = _metric(umax, TOLERANCES["hydrostatic_max_speed"],
                                        f"max_fluid |u| / sqrt(g H) at t = {t:.6g}")
     ctx.details["hydrostatic"] = {"t": t, "depth": depth, "g": g, "interior_particles": int(interior.sum())}
+    if ctx.gauge_series is not None:
+        worst = max((np.nanmax(np.abs(v)) for k, v in ctx.gauge_series.items() if k != "t"), default=np.nan)
+        ctx.metrics["gauge_error"] = _metric(
+            float(worst) / case.dx, TOLERANCES["hydrostatic_gauge"],
+            f"max |eta| / dx over every gauge and row of gauges.csv (the still level is the fill height; "
+            f"dx = {case.dx:g})")
     ctx.figure("hydrostatic_pressure.png", plots.plot_hydrostatic_pressure, y, p, depth, g,
                case_name=case.case.name, t=t, interior=interior)
 
@@ -541,6 +558,7 @@ def _body_loads(ctx: _Context) -> None:
                 entry["morison"] = morison(ts["t"], ts[f"{name}_Cx"], period, m.kc)
             except ValueError as exc:
                 ctx.notes.append(f"bodies.{name}: no Morison fit ({exc})")
+            entry["spectra"] = _body_spectra(ctx, name, period)
         loads[name] = entry
         ctx.figure(f"forces_{name}.png", plots.plot_force_history, ts, name, case_name=case.case.name,
                    period=entry.get("period"))
@@ -551,6 +569,80 @@ def _body_loads(ctx: _Context) -> None:
     if case.g_magnitude > 0:
         ctx.notes.append("C_y of bodies excludes the hydrostatic buoyancy rho0 V g (method.md section 6)")
     ctx.details["bodies"] = loads
+
+
+def _body_spectra(ctx: _Context, name: str, period: float) -> dict:
+    """Amplitude spectra of C_x and C_y over the whole periods after the third (post/spectra.py):
+    mean, rms, rms about the mean and harmonics 1-4, into summary.json."""
+    from .spectra import amplitude_spectrum, summary_of
+
+    out = {}
+    for comp in ("Cx", "Cy"):
+        try:
+            spec = amplitude_spectrum(ctx.ts["t"], ctx.ts[f"{name}_{comp}"], period)
+        except ValueError as exc:
+            ctx.notes.append(f"bodies.{name}: no {comp} spectrum ({exc})")
+            continue
+        if spec["periods"] < 10:
+            ctx.notes.append(f"bodies.{name}: the {comp} spectrum covers {spec['periods']} whole periods "
+                             "(method.md asks for at least 10)")
+        ctx.spectra[f"{name} {comp}"] = spec
+        out[comp.lower()] = summary_of(spec)
+    return out
+
+
+def _gauges(ctx: _Context) -> None:
+    """Elevation histories of the wave gauges and, with a harmonic body, their spectra and the wave
+    amplitude (half the mean peak-to-trough and the first harmonic) over whole periods."""
+    case = ctx.case
+    if not case.gauges:
+        return
+    try:
+        gauges = ctx.run.gauges()
+    except Exception as exc:
+        ctx.notes.append(f"gauges.csv unreadable ({type(exc).__name__}: {exc})")
+        return
+    if gauges is None or np.atleast_1d(gauges["t"]).size == 0:
+        ctx.notes.append("the case has gauges but gauges.csv has no rows")
+        return
+    gauges = {k: np.atleast_1d(v) for k, v in gauges.items()}
+    period = None
+    harmonic = [n for n, b in case.bodies.items() if b.motion.type == "harmonic"]
+    if harmonic:
+        b = case.bodies[harmonic[0]]
+        size = b.diameter or min(b.width or np.inf, b.height or np.inf)
+        period = b.motion.kc * size / (b.motion.max_velocity or case.fluid.reference_velocity)
+    detail = {}
+    from .spectra import amplitude_spectrum, summary_of, wave_amplitude
+
+    for name in case.gauges:
+        if name not in gauges:
+            ctx.notes.append(f"gauges.{name}: no column in gauges.csv")
+            continue
+        eta = gauges[name]
+        finite = np.isfinite(eta)
+        entry: dict[str, Any] = {"x": case.gauge_x(name), "max_abs": float(np.nanmax(np.abs(eta))) if finite.any()
+                                 else None}
+        if period is not None and finite.all():
+            try:
+                spec = amplitude_spectrum(gauges["t"], eta, period)
+                ctx.spectra[f"eta {name}"] = spec
+                entry["spectrum"] = summary_of(spec)
+                entry["wave_amplitude"] = wave_amplitude(gauges["t"], eta, period)
+            except ValueError as exc:
+                ctx.notes.append(f"gauges.{name}: no spectrum ({exc})")
+        elif not finite.all():
+            ctx.notes.append(f"gauges.{name}: {int((~finite).sum())} dry samples (NaN): no spectrum")
+        detail[name] = entry
+    ctx.details["gauges"] = detail
+    ctx.gauge_series = gauges
+    ctx.figure("gauges.png", plots.plot_gauges, gauges, case_name=case.case.name, period=period,
+               length_label="L_ref")
+
+
+def _spectra_figure(ctx: _Context) -> None:
+    if ctx.spectra:
+        ctx.figure("spectra.png", plots.plot_spectra, ctx.spectra, case_name=ctx.case.case.name)
 
 
 def _towed_wake(ctx: _Context, name: str, spec) -> dict:
@@ -607,6 +699,76 @@ def _validate_towed_re40(ctx: _Context) -> None:
 
 
 _VALIDATORS["towed_cylinder_re40"] = _validate_towed_re40
+
+
+# ---------------------------------------------------------------------------- standing wave
+def _validate_standing_wave(ctx: _Context) -> None:
+    """Period of the first gauge's elevation against the linear theory, and its damping rate."""
+    from ..tank import standing_wave_period
+    from .freesurface import oscillation_period
+
+    case = ctx.case
+    if ctx.gauge_series is None or not case.gauges:
+        ctx.notes.append("standing_wave: no gauges.csv - comparison skipped")
+        return
+    name = next(iter(case.gauges))
+    t, eta = ctx.gauge_series["t"], ctx.gauge_series[name]
+    f = case.fluid
+    theory = standing_wave_period(case.domain.length, case.water_depth, case.g_magnitude, f.wave_mode)
+    try:
+        fit = oscillation_period(t, eta)
+    except ValueError as exc:
+        ctx.notes.append(f"standing_wave: no period from gauges.{name} ({exc})")
+        return
+    ctx.metrics["period_error"] = _metric(
+        abs(fit["period"] / theory - 1.0), TOLERANCES["standing_wave_period"],
+        f"|T/T_linear - 1| at gauges.{name} over {fit['crossings']} zero crossings; T = {fit['period']:.5g}, "
+        f"T_linear = {theory:.5g} (w^2 = g k tanh(k H))")
+    ctx.details["standing_wave"] = {"gauge": name, "period": fit["period"], "period_linear": theory,
+                                    "damping_rate": fit["damping_rate"], "crossings": fit["crossings"],
+                                    "first_amplitude": fit["first_amplitude"]}
+
+
+# ---------------------------------------------------------------------------- dam break
+def _validate_dam_break(ctx: _Context) -> None:
+    """Surge-front position Z = x/a against T = t sqrt(2 g/a), from the particle snapshots."""
+    from .freesurface import front_positions, load_front_reference
+
+    case = ctx.case
+    a = case.domain.fill_length or case.domain.length
+    g = case.g_magnitude
+    if g <= 0 or not len(ctx.times):
+        ctx.notes.append("dam_break: needs gravity and particle snapshots - comparison skipped")
+        return
+    times, fronts = [], []
+    for i in range(len(ctx.times)):
+        t, pts, data = ctx.snapshot(i)
+        times.append(t)
+        fronts.append(front_positions(pts, data["kind"], case.dx))
+    T = np.asarray(times) * math.sqrt(2.0 * g / a)
+    Z = np.asarray(fronts) / a
+    detail: dict[str, Any] = {"T": T, "Z": Z, "a": a}
+    refs = load_front_reference(ctx.data_dir) if ctx.data_dir is not None else {}
+    if "koshizuka_oka_1996" in refs:
+        Tr, Zr = refs["koshizuka_oka_1996"]
+        use = (Tr > 0) & (Tr <= 3.0 + 1e-9) & (Tr <= T.max())
+        if use.any():
+            sph = np.interp(Tr[use], T, Z)
+            err = np.abs(sph / Zr[use] - 1.0)
+            ctx.metrics["front_error"] = _metric(
+                float(err.max()), TOLERANCES["dam_break_front"],
+                f"max |Z/Z_KO - 1| at the {int(use.sum())} points of Koshizuka & Oka (1996) with 0 < T <= 3")
+            detail["koshizuka_oka_errors"] = err
+    else:
+        ctx.notes.append("dam_break: no Koshizuka & Oka (1996) front data under --data-dir/dam_break "
+                         "(see validation/dam_break/README.md) - front comparison skipped")
+    detail["references"] = sorted(refs)
+    ctx.details["dam_break"] = detail
+    ctx.figure("dam_break_front.png", plots.plot_dam_break_front, T, Z, refs, case_name=case.case.name)
+
+
+_VALIDATORS["standing_wave"] = _validate_standing_wave
+_VALIDATORS["dam_break"] = _validate_dam_break
 
 PHASE_WINDOW = 3.0  # half-width of the phase figures, in body sizes
 
@@ -688,6 +850,8 @@ def post_process(run_dir: str | Path, data_dir: str | Path | None = None, figure
         final_time = max(final_time, float(ctx.times[-1])) if final_time is not None else float(ctx.times[-1])
     _general_figures(ctx)
     _body_loads(ctx)
+    _gauges(ctx)
+    _spectra_figure(ctx)
     validator = _VALIDATORS.get(ref)
     if validator is None:
         ctx.notes.append(f"reference '{ref}': no validation against a reference solution")
