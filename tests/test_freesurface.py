@@ -48,7 +48,11 @@ def test_tank_places_the_body_and_sizes_the_zones_from_the_radiated_wave():
     lam = wavelength(2 * math.pi / 3.0, case.g_magnitude, 6.0)
     amp = 3.0 / (2 * math.pi)
     assert case.damping.left == pytest.approx(lam) and case.damping.right == pytest.approx(lam)
-    assert case.domain.length == pytest.approx(2 * (lam + 2 * lam + amp) + 1.0)
+    # zones, two wavelengths of clearance, the excursion and the body, rounded up to whole spacings
+    length = 2 * (lam + 2 * lam + amp) + 1.0
+    assert case.domain.length == pytest.approx(math.ceil(length / case.dx) * case.dx, rel=1e-12)
+    assert case.domain.length - length < case.dx
+    assert abs(case.domain.length / case.dx - round(case.domain.length / case.dx)) < 1e-9
     assert case.domain.fill_height == 6.0 and case.domain.height == 9.0
     cx, cy = case.bodies["cylinder"].centre
     assert cx == pytest.approx(0.5 * case.domain.length) and cy == pytest.approx(6.0 - 1.0 - 0.5)

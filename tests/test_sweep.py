@@ -231,3 +231,53 @@ def test_mutated_sweep_files_give_a_sweep_error_or_a_valid_sweep(tmp_path, slot,
         assert str(exc)
         return
     assert sw.points and all(p.case is not None for p in sw.points)
+
+
+# ------------------------------------------------------------------ the free-surface study
+def test_freesurface_study_expands_with_periods_and_set_overrides():
+    study = Path(__file__).resolve().parents[1] / "studies" / "freesurface_map.toml"
+    sw = load_sweep(study)
+    assert len(sw.points) == 15 and sw.map_phase == 0.0 and sw.map_window == 3.0
+    kc10 = [p for p in sw.points if p.values["bodies.cylinder.motion.kc"] == 10.0][0]
+    assert kc10.case.time.end == pytest.approx(80.0)  # 8 periods of T = KC
+    assert kc10.case.output.checkpoint_every == pytest.approx(8.0)  # a tenth of the run by default
+    # a resolution on the command line applies to every point and is recorded with the sweep
+    fine = load_sweep(study, ["numerics.spacing=0.1"])
+    assert all(p.case.numerics.spacing == 0.1 for p in fine.points)
+    assert "numerics.spacing=0.1" in fine.source
+    with pytest.raises(SweepError, match="also an axis"):
+        load_sweep(study, ["tank.gap_over_diameter=1.0"])
+
+
+@pytest.mark.parametrize("head, message", [
+    ("map_phase = 400.0", "sweep.map_phase"),
+    ("map_phase = true", "sweep.map_phase"),
+    ("map_window = -1.0", "sweep.map_window"),
+])
+def test_bad_map_settings_are_refused(tmp_path, head, message):
+    p = tmp_path / "s.toml"
+    p.write_text(f'[sweep]\nname = "s"\nbase = "{CASES / "cavity_re100.toml"}"\n{head}\n\n[axes]\n'
+                 f'"fluid.reynolds" = [10.0]\n{TINY_SET}')
+    with pytest.raises(SweepError, match=message):
+        load_sweep(p)
+
+
+def test_fundamentals_table_names_the_dominant_harmonic(tmp_path):
+    import xarray as xr
+
+    from sphdfib.post.sweep_plots import write_fundamentals
+    from sphdfib.sweep import _spectrum_scalars
+
+    spec = {"mean": 0.1, "rms": 1.0, "rms_about_mean": 0.99, "dominant_harmonic": 2, "harmonics": [0.2, 0.9, 0.0, 0.1]}
+    scalars = _spectrum_scalars("cylinder_spectrum_cy", spec)
+    assert scalars["cylinder_spectrum_cy_h2"] == 0.9 and scalars["cylinder_spectrum_cy_mean"] == 0.1
+    kc = [3.0, 7.0]
+    data = {f"cylinder_spectrum_cy_h{n}": (("kc",), [a, b]) for n, (a, b) in
+            enumerate([(0.5, 0.1), (0.1, 0.8), (0.0, 0.0), (0.0, 0.05)], start=1)}
+    ds = xr.Dataset({**data, "status": (("kc",), ["finished", "finished"])}, coords={"kc": kc})
+    ds["kc"].attrs["case_field"] = "bodies.cylinder.motion.kc"
+    csv, md = write_fundamentals(ds, tmp_path)
+    rows = csv.read_text().splitlines()
+    assert rows[0].startswith("bodies.cylinder.motion.kc,cylinder_spectrum_cy_h1")
+    assert rows[1].endswith(",1f") and rows[2].endswith(",2f")
+    assert "2f (0.1, 0.8)" in md.read_text()

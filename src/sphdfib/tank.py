@@ -147,6 +147,13 @@ def expand_tank(data: dict[str, Any]) -> dict[str, Any]:
     length = tank.length
     if length is None:
         length = 2.0 * (damping_length + clearance + excursion) + diameter
+        # a whole number of spacings: the fluid lattice then ends half a spacing from the right
+        # wall, as at the left (a fraction rounded up put the last column 0.6 dx from the wall
+        # layer, and its bottom particle was pushed through the wall at KC = 7, D/dx = 8)
+        numerics = data.get("numerics") if isinstance(data.get("numerics"), dict) else {}
+        dx = numerics.get("spacing")
+        if _number(dx) and dx > 0:
+            length = math.ceil(length / dx - 1e-9) * dx
     if 2.0 * damping_length >= length:
         raise ValueError(f"tank.length = {length:g} is not longer than its two damping zones "
                          f"(2 x {damping_length:g}): lengthen the tank or shorten tank.damping_length")
