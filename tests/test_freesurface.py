@@ -176,12 +176,14 @@ def test_standing_wave_start_has_the_linear_surface_pressure():
     case = load_case(CASES / "standing_wave.toml")
     ps = build_particles(case)
     fluid = ps.kind == FLUID
-    a, k, H = case.fluid.wave_amplitude, math.pi / case.domain.length, case.water_depth
+    a, H = case.fluid.wave_amplitude, case.water_depth
+    k = case.fluid.wave_mode * math.pi / case.domain.length
     x, y = ps.x[fluid], ps.y[fluid]
     # the water lies below H + a cos(k x), to within one spacing
     assert np.all(y < H + a * np.cos(k * x))
-    top = [y[np.abs(x - xc) < 0.5 * case.dx].max() for xc in (0.01, 1.01, 1.99)]
-    np.testing.assert_allclose(top, H + a * np.cos(k * np.array([0.01, 1.01, 1.99])), atol=case.dx)
+    cols = np.array([0.01, 1.01, 1.99, 3.33])
+    top = [y[np.abs(x - xc) < 0.5 * case.dx].max() for xc in cols]
+    np.testing.assert_allclose(top, H + a * np.cos(k * cols), atol=case.dx)
     # linear theory: p = g eta on the mean level y = H (the surface condition, to first order in ka)
     xs = np.array([0.0, 0.5, 1.0, 2.0])
     rho = standing_wave_density(case, xs, np.full(4, H))
@@ -190,19 +192,20 @@ def test_standing_wave_start_has_the_linear_surface_pressure():
     # and at the bottom the dynamic part is reduced by 1/cosh(k H)
     rho = standing_wave_density(case, np.array([0.0]), np.array([0.0]))
     assert (rho[0] - 1.0) * case.c0**2 == pytest.approx(case.g_magnitude * (H + a / math.cosh(k * H)), rel=1e-12)
-    assert standing_wave_period(2.0, 1.0, 1.0) == pytest.approx(2 * math.pi / math.sqrt(math.pi / 2 * math.tanh(math.pi / 2)))
+    assert standing_wave_period(4.0, 1.0, 1.0, mode=2) == pytest.approx(
+        2 * math.pi / math.sqrt(math.pi / 2 * math.tanh(math.pi / 2)))
 
 
 def test_standing_wave_period_within_two_percent_at_a_coarse_spacing():
-    """Two periods of the first mode at dx = H/25 (the validation asks 1 % at H/50 over five,
-    validation/standing_wave): the zero crossings of the crest gauge against w^2 = g k tanh(k H)."""
+    """Two periods at dx = H/25 (the validation asks 1 % at H/50 over five, validation/free_surface):
+    the zero crossings of the antinode gauge against w^2 = g k tanh(k H)."""
     from sphdfib.gauges import WaveGauges
 
     case = load_case(CASES / "standing_wave.toml", ["numerics.spacing=0.04", "time.end=11.0"])
     sim = Simulation(case)
     gauges = WaveGauges.__new__(WaveGauges)
-    gauges.case, gauges.names = case, ["crest"]
-    gauges.x = [case.gauge_x("crest")]
+    gauges.case, gauges.names = case, ["antinode"]
+    gauges.x = [case.gauge_x("antinode")]
     t, eta = [], []
     while not sim.finished:
         sim.advance()
@@ -210,7 +213,7 @@ def test_standing_wave_period_within_two_percent_at_a_coarse_spacing():
             t.append(sim.t)
             eta.append(gauges.elevations(sim.ps)[0])
     fit = oscillation_period(np.array(t), np.array(eta))
-    theory = standing_wave_period(2.0, 1.0, 1.0)
+    theory = standing_wave_period(4.0, 1.0, 1.0, mode=2)
     assert abs(fit["period"] / theory - 1.0) < 0.02
 
 
@@ -241,3 +244,33 @@ def test_dam_break_front_advances_slower_than_the_ritter_bound():
     assert np.all(np.diff(Z) > -0.5 * case.dx)
     assert np.all(Z < 1.0 + 2.0 * T)
     assert Z[-1] > 1.3  # the front has moved by more than 12 spacings
+
+
+# ---------------------------------------------------------------------------- a whole run
+def test_freesurface_cylinder_run_writes_gauges_spectra_and_figures(tmp_path):
+    """A short, coarse cylinder beneath the surface through the CLI: gauges.csv, the spectra of
+    C_x, C_y and the elevations in summary.json, and their figures."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from sphdfib.cli import app
+
+    out = tmp_path / "fs"
+    res = CliRunner().invoke(app, [
+        "run", str(FS), "--out", str(out), "--set", "numerics.spacing=0.125", "--set", "tank.depth=2.5",
+        "--set", "tank.length=12.0", "--set", "tank.damping_length=2.5", "--set", "numerics.sound_speed=30.0",
+        "--set", "time.periods=4.0", "--set", "output.particles_at_phases=[0.0]"])
+    assert res.exit_code == 0, res.output
+    header = (out / "gauges.csv").read_text().splitlines()[0]
+    assert header == "t,above,right3,left3,right6"
+    summary = json.loads((out / "summary.json").read_text())
+    spectra = summary["details"]["bodies"]["cylinder"]["spectra"]
+    assert set(spectra) == {"cx", "cy"} and spectra["cx"]["periods"] == 1
+    assert spectra["cx"]["dominant_harmonic"] == 1  # the in-line force follows the oscillation
+    gauges = summary["details"]["gauges"]
+    assert set(gauges) == {"above", "right3", "left3", "right6"}
+    assert all(g["wave_amplitude"]["half_peak_to_trough"] > 0 for g in gauges.values())
+    for fig in ("spectra.png", "gauges.png", "forces_cylinder.png", "phases_cylinder.png"):
+        assert (out / "figures" / fig).is_file()
+    assert any("excludes the hydrostatic buoyancy" in n for n in summary["notes"])

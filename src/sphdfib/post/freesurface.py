@@ -5,7 +5,8 @@ The dam-break references are the experiments of Koshizuka & Oka (1996), Nucl. Sc
 421-434, and Martin & Moyce (1952), Phil. Trans. R. Soc. A 244, 312-324, as front position
 Z = x/a against T = t sqrt(2 g / a), a the initial column width. Their points exist only as
 digitisations of the papers' figures by third parties, which sphdfib does not ship: they are
-read from ``<data_dir>/dam_break/{koshizuka_oka_1996,martin_moyce_1952}.csv`` (columns T, Z;
+read from ``<data_dir>/dam_break/{koshizuka_oka_1996,martin_moyce_1952,koshizuka_oka_1996_mps}.csv``
+(the experiments, and Koshizuka & Oka's MPS computation; columns T, Z;
 ``#`` comments), see validation/dam_break/README.md.
 """
 
@@ -16,7 +17,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
-FRONT_REFERENCES = ("koshizuka_oka_1996", "martin_moyce_1952")
+FRONT_REFERENCES = ("koshizuka_oka_1996", "martin_moyce_1952", "koshizuka_oka_1996_mps")
 
 
 def oscillation_period(t, eta) -> dict:

@@ -439,13 +439,18 @@ def plot_dam_break_front(T, Z, references: dict, path: str | Path, case_name: st
     fig = _figure(6.0, 4.2)
     ax = fig.add_subplot(1, 1, 1)
     ax.plot(T, Z, "-", color="C0", lw=1.5, label="sphdfib")
-    styles = {"koshizuka_oka_1996": ("o", "Koshizuka & Oka (1996)"), "martin_moyce_1952": ("s", "Martin & Moyce (1952)")}
+    styles = {"koshizuka_oka_1996": ("o", "Koshizuka & Oka (1996), experiment"),
+              "martin_moyce_1952": ("s", "Martin & Moyce (1952), experiment"),
+              "koshizuka_oka_1996_mps": ("x", "Koshizuka & Oka (1996), MPS")}
+    t_max = max(3.5, float(np.nanmax(T)) if len(T) else 3.5)
     for name, (tr, zr) in references.items():
         marker, label = styles.get(name, ("^", name))
-        ax.plot(tr, zr, marker, mfc="none", ms=5, label=label)
+        keep = np.asarray(tr) <= t_max
+        ax.plot(np.asarray(tr)[keep], np.asarray(zr)[keep], marker, mfc="none", ms=5, label=label)
+    ax.axvline(3.0, color="0.5", lw=0.8, ls="--")
     ax.set_xlabel("T = t sqrt(2 g / a)")
     ax.set_ylabel("Z = x_front / a")
-    ax.set_xlim(0, max(3.5, float(np.nanmax(T)) if len(T) else 3.5))
+    ax.set_xlim(0, t_max)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title(f"{case_name}: surge front of the collapsing column")
