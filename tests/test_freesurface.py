@@ -196,9 +196,10 @@ def test_standing_wave_start_has_the_linear_surface_pressure():
         2 * math.pi / math.sqrt(math.pi / 2 * math.tanh(math.pi / 2)))
 
 
-def test_standing_wave_period_within_two_percent_at_a_coarse_spacing():
-    """Two periods at dx = H/25 (the validation asks 1 % at H/50 over five, validation/free_surface):
-    the zero crossings of the antinode gauge against w^2 = g k tanh(k H)."""
+def test_standing_wave_period_within_one_percent_at_a_coarse_spacing():
+    """Two periods at dx = H/25, h/dx = 2 (the validation runs five at H/50, validation/free_surface):
+    the zero crossings of the antinode gauge against w^2 = g k tanh(k H), within the 1 % of
+    method.md section 10. Measured +0.42 % (with h/dx = 1.5 it was -1.25 %)."""
     from sphdfib.gauges import WaveGauges
 
     case = load_case(CASES / "standing_wave.toml", ["numerics.spacing=0.04", "time.end=11.0"])
@@ -214,7 +215,7 @@ def test_standing_wave_period_within_two_percent_at_a_coarse_spacing():
             eta.append(gauges.elevations(sim.ps)[0])
     fit = oscillation_period(np.array(t), np.array(eta))
     theory = standing_wave_period(4.0, 1.0, 1.0, mode=2)
-    assert abs(fit["period"] / theory - 1.0) < 0.02
+    assert abs(fit["period"] / theory - 1.0) < 0.01
 
 
 # ---------------------------------------------------------------------------- dam break

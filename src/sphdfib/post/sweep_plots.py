@@ -93,6 +93,9 @@ def plot_flow_map(sweep, root: Path, ds, path: Path) -> Path:
         ax.set_yticks([])
         ax.set_title(", ".join(f"{k.split('.')[-1]} {v:g}" if isinstance(v, (int, float)) else f"{k} {v}"
                                for k, v in p.values.items()), fontsize=7)
+        if not (p.run_dir(root) / "case.toml").is_file():
+            ax.text(0.5, 0.5, "not run", transform=ax.transAxes, ha="center", va="center", fontsize=7)
+            continue
         try:
             run = open_run(p.run_dir(root))
             case = run.case

@@ -1,0 +1,108 @@
+"""Summarise the free-surface study (studies/freesurface_map.toml) into results.md and figures/.
+
+    sphdfib sweep studies/freesurface_map.toml -o validation/freesurface_map/runs/sweep
+    python validation/freesurface_map/summarise.py [--sweep validation/freesurface_map/runs/sweep]
+
+Reads sweep.nc and fundamentals.csv of the sweep directory (re-aggregating first, so a sweep that
+is still running is summarised as far as it got), copies figures/map.png and figures/trends.png,
+and writes per point: status, wall time, the wave amplitude 6 D from the cylinder (half the mean
+peak-to-trough), mean and rms C_y, the dominant harmonic of C_x, C_y and the elevation above the
+cylinder and 3 D away, and a particle-distribution check over the last snapshot: the share of
+fluid particles deeper than 2h whose nearest neighbour is closer than dx/2 (clustering) and whose
+Shepard kernel sum is below 0.9 (voids).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[1]
+
+
+def distribution_check(run_dir: Path) -> dict:
+    from scipy.spatial import cKDTree
+
+    from sphdfib import open_run
+    from sphdfib.post.fields import kernel_sum
+
+    run = open_run(run_dir)
+    case = run.case
+    t, pts, data = run.snapshot(-1)
+    pts = np.asarray(pts, dtype=float)[:, :2]
+    kind = np.asarray(data["kind"]).ravel()
+    fluid = kind == 0
+    deep = fluid & (pts[:, 1] < case.water_depth - 2.0 * case.h) & (pts[:, 1] > 2.0 * case.h)
+    d, _ = cKDTree(pts).query(pts[deep], k=2)
+    near = d[:, 1] < 0.5 * case.dx
+    s = kernel_sum(pts[deep], pts, np.asarray(data["mass"]), np.asarray(data["density"]), case.h)
+    return {"t": float(t), "deep_particles": int(deep.sum()), "clustered_share": float(near.mean()),
+            "void_share": float((np.asarray(s) < 0.9).mean())}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--sweep", type=Path, default=HERE / "runs" / "sweep")
+    ap.add_argument("--study", type=Path, default=ROOT / "studies" / "freesurface_map.toml")
+    args = ap.parse_args()
+    import xarray as xr
+
+    from sphdfib.sweep import aggregate, load_sweep
+
+    sw = load_sweep(args.study)
+    aggregate(sw, args.sweep)
+    ds = xr.open_dataset(args.sweep / "sweep.nc", engine="h5netcdf")
+    (HERE / "figures").mkdir(exist_ok=True)
+    for name in ("map.png", "trends.png"):
+        if (args.sweep / "figures" / name).is_file():
+            shutil.copyfile(args.sweep / "figures" / name, HERE / "figures" / name)
+    rows = ["| KC | H/D | status | wall (s) | wave amplitude at 6 D | mean C_y | rms C_y (about mean) | "
+            "C_x dominant | C_y dominant (h1, h2) | eta above (h1, h2) | eta 3 D (h1, h2) | clustered | voids |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    results = {}
+    for p in sw.points:
+        kc, hd = p.values["bodies.cylinder.motion.kc"], p.values["tank.gap_over_diameter"]
+        sel = {"tank_gap_over_diameter": hd, "bodies_cylinder_motion_kc": kc}
+        status = str(ds["status"].sel(sel).values)
+
+        def v(name):
+            return float(ds[name].sel(sel).values) if name in ds else float("nan")
+
+        def dom(prefix):
+            amps = [v(f"{prefix}_h{n}") for n in range(1, 5)]
+            if not np.isfinite(amps).any():
+                return "-"
+            return f"{int(np.nanargmax(amps)) + 1}f ({amps[0]:.3g}, {amps[1]:.3g})"
+
+        check = {}
+        if status == "finished":
+            try:
+                check = distribution_check(p.run_dir(args.sweep))
+            except Exception as exc:  # a summary must not stop on one point
+                check = {"error": f"{type(exc).__name__}: {exc}"}
+        results[p.name] = {"kc": kc, "h_over_d": hd, "status": status, "wall_seconds": v("wall_seconds"),
+                           "wave_amplitude_6D": v("eta_right6_amplitude_half_peak_to_trough"),
+                           "cy_mean": v("cylinder_spectrum_cy_mean"), "cy_rms": v("cylinder_spectrum_cy_rms"),
+                           "cy_rms_about_mean": v("cylinder_spectrum_cy_rms_about_mean"),
+                           "dominant": {k: dom(pre) for k, pre in (("cx", "cylinder_spectrum_cx"),
+                                                                   ("cy", "cylinder_spectrum_cy"),
+                                                                   ("eta_above", "eta_above"),
+                                                                   ("eta_right3", "eta_right3"))},
+                           "distribution": check}
+        r = results[p.name]
+        rows.append(f"| {kc:g} | {hd:g} | {status} | {r['wall_seconds']:.0f} | {r['wave_amplitude_6D']:.3g} | "
+                    f"{r['cy_mean']:.3g} | {r['cy_rms']:.3g} ({r['cy_rms_about_mean']:.3g}) | {r['dominant']['cx'][:2]} | "
+                    f"{r['dominant']['cy']} | {r['dominant']['eta_above']} | {r['dominant']['eta_right3']} | "
+                    f"{100 * check.get('clustered_share', np.nan):.2f} % | {100 * check.get('void_share', np.nan):.2f} % |")
+    (HERE / "results.json").write_text(json.dumps(results, indent=2) + "\n")
+    (HERE / "results.md").write_text("\n".join(rows) + "\n")
+    print("\n".join(rows))
+
+
+if __name__ == "__main__":
+    main()
