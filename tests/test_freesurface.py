@@ -259,8 +259,8 @@ def test_freesurface_cylinder_run_writes_gauges_spectra_and_figures(tmp_path):
 
     out = tmp_path / "fs"
     res = CliRunner().invoke(app, [
-        "run", str(FS), "--out", str(out), "--set", "numerics.spacing=0.125", "--set", "tank.depth=2.5",
-        "--set", "tank.length=12.0", "--set", "tank.damping_length=2.5", "--set", "numerics.sound_speed=30.0",
+        "run", str(FS), "--out", str(out), "--set", "numerics.spacing=0.125", "--set", "tank.depth=3.0",
+        "--set", "tank.length=13.0", "--set", "tank.damping_length=2.5", "--set", "numerics.sound_speed=30.0",
         "--set", "time.periods=4.0", "--set", "output.particles_at_phases=[0.0]"])
     assert res.exit_code == 0, res.output
     header = (out / "gauges.csv").read_text().splitlines()[0]
@@ -275,3 +275,45 @@ def test_freesurface_cylinder_run_writes_gauges_spectra_and_figures(tmp_path):
     for fig in ("spectra.png", "gauges.png", "forces_cylinder.png", "phases_cylinder.png"):
         assert (out / "figures" / fig).is_file()
     assert any("excludes the hydrostatic buoyancy" in n for n in summary["notes"])
+
+
+def test_gauge_at_a_periodic_end_sees_across_it():
+    """A gauge at x = 0 of the periodic standing wave reads the initial crest a (the
+    reviewer's case: without images it read -0.97 H)."""
+    from sphdfib.gauges import WaveGauges
+
+    case = load_case(CASES / "standing_wave.toml", ["gauges.antinode.x=0.0"])
+    ps = build_particles(case)
+    from sphdfib.physics.eos import equation_of_state
+
+    equation_of_state(ps.rho, ps.mass, case.c0, 0.0, ps.pterm, ps.vol)
+    gauges = WaveGauges.__new__(WaveGauges)
+    gauges.case, gauges.names, gauges.x = case, ["antinode"], [0.0]
+    assert gauges.elevations(ps)[0] == pytest.approx(case.fluid.wave_amplitude, abs=0.1 * case.dx)
+
+
+@pytest.mark.parametrize("case_file, overrides, message", [
+    ("hydrostatic_tank.toml", ["gauges.left.x=0.05"], "within one kernel support .* of the left wall"),
+    ("standing_wave.toml", ["fluid.wave_mode=3"], "needs an even mode"),
+    ("freesurface_cylinder.toml", ["fluid.gravity=5"], "fluid.gravity"),
+    ("freesurface_cylinder.toml", ["fluid.gravity={x=1}"], "fluid.gravity"),
+    ("freesurface_cylinder.toml", ["fluid.froude=[1]"], "fluid.froude"),
+    ("freesurface_cylinder.toml", ["bodies.cylinder.motion.kc=\"a\""], "bodies.cylinder.motion.kc"),
+    ("freesurface_cylinder.toml", ["bodies.cylinder.motion.direction=[0.0, 1.0]",
+                                   "tank.gap_over_diameter=0.2"], "above the free surface during its motion"),
+])
+def test_more_bad_free_surface_input_is_a_clear_error(case_file, overrides, message):
+    with pytest.raises(CaseError, match=message):
+        load_case(CASES / case_file, overrides)
+
+
+def test_tank_sizes_a_rectangle_by_its_smaller_side_and_rounds_the_depth():
+    case = load_case(FS, ["bodies.cylinder.shape=\"rectangle\"", "bodies.cylinder.width=0.5",
+                          "bodies.cylinder.height=1.0", "tank.depth=6.01"])
+    # KC = U_m T / D with D = min(w, h) = 0.5 (bodies.py): T = 1.5, 13 periods
+    assert case.time.end == pytest.approx(19.5)
+    lam = wavelength(2 * math.pi / 1.5, case.g_magnitude, case.water_depth)
+    assert case.damping.left == pytest.approx(lam)
+    # the still level is whole rows of spacing: 6.01 -> 6.0, and the body hangs from it
+    assert case.water_depth == pytest.approx(6.0)
+    assert case.bodies["cylinder"].centre[1] == pytest.approx(6.0 - 1.0 * 0.5 - 0.5)

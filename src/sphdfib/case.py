@@ -115,13 +115,15 @@ class Fluid(_Model):
             return data  # the field validators name the bad value
         g = (0.0, -u * u / (fr * fr * length))
         given = data.get("gravity")
-        if given is None or tuple(given) == (0.0, 0.0):
+        if given is None:
             return {**data, "gravity": g}
         try:
-            same = math.isclose(float(given[0]), 0.0, abs_tol=1e-12) and math.isclose(float(given[1]), g[1],
-                                                                                         rel_tol=1e-12)
-        except (TypeError, ValueError, IndexError):
-            return data
+            gx, gy = float(given[0]), float(given[1])
+        except (TypeError, ValueError, IndexError, KeyError):
+            return data  # the gravity field's own validation names it
+        if (gx, gy) == (0.0, 0.0):
+            return {**data, "gravity": g}
+        same = math.isclose(gx, 0.0, abs_tol=1e-12) and math.isclose(gy, g[1], rel_tol=1e-12)
         if not same:
             raise ValueError(f"fluid.froude = {fr:g} gives gravity (0, {g[1]:.6g}); fluid.gravity = {list(given)} "
                              "disagrees: give one of them")
@@ -375,6 +377,9 @@ class Case(_Model):
         if f.initial_condition == "standing_wave":
             if d.fill_height is None or self.g_magnitude == 0.0:
                 raise ValueError("fluid.initial_condition = 'standing_wave' needs domain.fill_height and gravity")
+            if d.periodic_x and f.wave_mode % 2:
+                raise ValueError(f"fluid.wave_mode = {f.wave_mode}: a standing wave in a periodic channel needs an "
+                                 "even mode (whole wavelengths across the period)")
             if f.wave_amplitude >= 0.5 * d.fill_height or d.fill_height + f.wave_amplitude > d.height:
                 raise ValueError(f"fluid.wave_amplitude = {f.wave_amplitude:g} must be below half the depth "
                                  f"({0.5 * d.fill_height:g}) and keep the crest inside domain.height = {d.height:g}")
@@ -393,6 +398,13 @@ class Case(_Model):
             x = gauge.x + (self.bodies[gauge.body].centre[0] if gauge.body is not None else 0.0)
             if not 0.0 <= x <= d.length:
                 raise ValueError(f"gauges.{name}.x: the gauge is at x = {x:g}, outside the tank 0..{d.length:g}")
+            support = 2.0 * self.numerics.h_over_dx * dx
+            near = [side for side, face in (("left", 0.0), ("right", d.length))
+                    if getattr(w, side) is not None and abs(x - face) < support]
+            if near:
+                raise ValueError(f"gauges.{name}.x: the gauge at x = {x:g} is within one kernel support "
+                                 f"(2h = {support:g}) of the {near[0]} wall, whose particles above the water would "
+                                 "count as water; move it at least 2h inside")
         n_estimate = (d.length / dx + 8) * (d.height / dx + 8)
         if n_estimate > MAX_PARTICLES:
             raise ValueError(f"numerics.spacing = {dx:g} gives about {n_estimate:.3g} particles for a "
@@ -466,7 +478,11 @@ class Case(_Model):
 
     @property
     def water_depth(self) -> float:
-        return self.domain.fill_height if self.domain.fill_height is not None else self.domain.height
+        """Still-water depth: the top of the fluid lattice, floor(fill_height/dx) dx (the lattice is
+        filled in whole rows), or the box height without a free surface."""
+        if self.domain.fill_height is None:
+            return self.domain.height
+        return math.floor(self.domain.fill_height / self.numerics.spacing + 1e-9) * self.numerics.spacing
 
     @property
     def g_magnitude(self) -> float:

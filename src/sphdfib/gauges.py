@@ -12,7 +12,9 @@ drops below 0.4-0.5 m) in its Shepard form (method.md section 7). On a flat latt
 crosses 1/2 half a spacing above the top row, which is the face of the fluid: the still level.
 
 The points along the line are dx/4 apart; only the particles of the strip |x - x_g| < 2h take
-part, sorted in y, so a gauge costs O(strip) rather than O(N). Rows go to ``gauges.csv``: t and
+part (by minimum image in a periodic direction), sorted in y, so a gauge costs O(strip) rather
+than O(N). A gauge within 2h of a side wall is refused by the case (the wall particles above the
+water would count as water). Rows go to ``gauges.csv``: t and
 one column per gauge (elevation eta = y_s - H_w).
 """
 
@@ -61,11 +63,18 @@ def _surface_from_strip(xg, xs, ys, vs, inv_h, alpha, y0, dy, n_points, threshol
 
 
 def surface_height(xg: float, x: np.ndarray, y: np.ndarray, vol: np.ndarray, h: float, dx: float,
-                   y_bottom: float, y_top: float, dim: int = 2) -> float:
-    """Height of the free surface above y = 0 on the line x = xg (NaN where it is dry)."""
-    strip = np.abs(x - xg) < 2.0 * h
+                   y_bottom: float, y_top: float, dim: int = 2, period_x: float = 0.0) -> float:
+    """Height of the free surface above y = 0 on the line x = xg (NaN where it is dry).
+
+    With ``period_x`` > 0 the strip takes the particles by their minimum-image distance, so a
+    gauge at a periodic end sees the particles across it."""
+    sep = x - xg
+    if period_x > 0.0:
+        sep = sep - period_x * np.round(sep / period_x)
+    strip = np.abs(sep) < 2.0 * h
     order = np.argsort(y[strip], kind="stable")
-    xs, ys, vs = (np.ascontiguousarray(a[strip][order]) for a in (x, y, vol))
+    xs = np.ascontiguousarray(xg + sep[strip][order])
+    ys, vs = (np.ascontiguousarray(a[strip][order]) for a in (y, vol))
     dy = dx / POINTS_PER_SPACING
     n_points = int(np.ceil((y_top - y_bottom) / dy)) + 1
     return float(_surface_from_strip(float(xg), xs, ys, vs, 1.0 / h, kernel_alpha(h, dim), float(y_bottom), dy,
@@ -86,7 +95,9 @@ class WaveGauges:
         case = self.case
         # from half a spacing above the bottom wall's face to the top of the box
         y0, y1 = 0.5 * case.dx, case.domain.height
-        return [surface_height(xg, ps.x, ps.y, ps.vol, case.h, case.dx, y0, y1) - case.water_depth for xg in self.x]
+        period = case.domain.length if case.domain.periodic_x else 0.0
+        return [surface_height(xg, ps.x, ps.y, ps.vol, case.h, case.dx, y0, y1, period_x=period) - case.water_depth
+                for xg in self.x]
 
     def __call__(self, sim) -> None:
         sim.scheme.update_pressure(sim.ps)  # V = m / rho of the current density

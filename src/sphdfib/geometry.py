@@ -114,8 +114,8 @@ def standing_wave_density(case: Case, x: np.ndarray, y: np.ndarray) -> np.ndarra
 
         p = g (H - y) + g a cos(k x) cosh(k y) / cosh(k H)        (y from the bottom)
 
-    the hydrostatic pressure plus the dynamic pressure of the mode, which makes p = g eta on the
-    displaced surface."""
+    the hydrostatic pressure plus the dynamic pressure of the mode, which makes p = g eta at the
+    mean level y = H: the linear free-surface condition (p = 0 on the displaced surface to O(ka))."""
     f, g = case.fluid, case.g_magnitude
     depth = case.water_depth
     k = f.wave_mode * math.pi / case.domain.length

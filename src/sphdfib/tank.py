@@ -54,12 +54,12 @@ def _gravity(fluid: dict[str, Any]) -> float:
         u, length = fluid.get("reference_velocity", 1.0), fluid.get("reference_length", 1.0)
         if _number(fr) and _number(u) and _number(length) and fr > 0 and length > 0:
             return u * u / (fr * fr * length)
-        return 0.0
+        return float("nan")  # present but unreadable: the fluid model names the field
     g = fluid.get("gravity", (0.0, 0.0))
     try:
         gx, gy = float(g[0]), float(g[1])
-    except (TypeError, ValueError, IndexError):
-        return 0.0
+    except (TypeError, ValueError, IndexError, KeyError):
+        return float("nan")
     if gx != 0.0 or gy >= 0.0:
         return 0.0
     return -gy
@@ -100,6 +100,8 @@ def expand_tank(data: dict[str, Any]) -> dict[str, Any]:
     data = copy.deepcopy(data)
     fluid = data.get("fluid") if isinstance(data.get("fluid"), dict) else {}
     g = _gravity(fluid)
+    if math.isnan(g):
+        return data
     if g <= 0.0:
         raise ValueError("tank: a free-surface tank needs gravity in -y (fluid.froude or fluid.gravity = [0, -g])")
     bodies = data.get("bodies") if isinstance(data.get("bodies"), dict) else {}
@@ -112,29 +114,33 @@ def expand_tank(data: dict[str, Any]) -> dict[str, Any]:
         raise ValueError(f"tank.body: no body named {name!r} (bodies: {sorted(bodies)})")
     body = bodies[name]
     shape = body.get("shape", "circle")
-    size = body.get("diameter") if shape == "circle" else body.get("height") if shape == "rectangle" else None
     if shape not in ("circle", "rectangle"):
         raise ValueError(f"tank: bodies.{name} must be a circle or a rectangle to be placed from gap_over_diameter")
-    if not _number(size) or size <= 0:
+    if shape == "circle":
+        width = height = body.get("diameter")
+    else:
+        width, height = body.get("width"), body.get("height")
+    if not all(_number(v) and v > 0 for v in (width, height)):
         return data  # the body's own validation names the missing or bad size
-    diameter = float(size)
+    width, height = float(width), float(height)
+    size = min(width, height)  # the body's size, as in KC = U_m T / D (bodies.py)
     motion = body.get("motion") if isinstance(body.get("motion"), dict) else {}
-    excursion = 0.0
+    excursion_x = excursion_y = 0.0
     wave = None
-    if motion.get("type") == "harmonic" and _number(motion.get("kc")) and motion["kc"] > 0:
-        kc = float(motion["kc"])
+    if motion.get("type") == "harmonic":
+        kc = motion.get("kc")
         u_m = motion.get("max_velocity", fluid.get("reference_velocity", 1.0))
-        if not _number(u_m) or u_m <= 0:
-            return data
-        amplitude = kc * diameter / (2.0 * math.pi)
-        period = kc * diameter / u_m
         direction = motion.get("direction", (1.0, 0.0))
         try:
-            dx_, dy_ = float(direction[0]), float(direction[1])
-            norm = math.hypot(dx_, dy_)
-            excursion = amplitude * abs(dx_) / norm if norm > 0 else 0.0
-        except (TypeError, ValueError, IndexError):
-            excursion = amplitude
+            ex, ey = float(direction[0]), float(direction[1])
+        except (TypeError, ValueError, IndexError, KeyError):
+            return data
+        norm = math.hypot(ex, ey)
+        if not (_number(kc) and kc > 0 and _number(u_m) and u_m > 0 and norm > 0):
+            return data  # the motion's own validation names the field
+        amplitude = kc * size / (2.0 * math.pi)
+        period = kc * size / u_m
+        excursion_x, excursion_y = amplitude * abs(ex) / norm, amplitude * abs(ey) / norm
         harmonic = tank.wave_harmonic or (1 if kc < 5.0 else 2)
         wave = wavelength(2.0 * math.pi * harmonic / period, g, tank.depth)
     damping_length = tank.damping_length
@@ -144,29 +150,33 @@ def expand_tank(data: dict[str, Any]) -> dict[str, Any]:
                              "harmonic motion)")
         damping_length = wave
     clearance = tank.clearance * (wave if wave is not None else damping_length)
+    numerics = data.get("numerics") if isinstance(data.get("numerics"), dict) else {}
+    dx = numerics.get("spacing") if _number(numerics.get("spacing")) and numerics.get("spacing") > 0 else None
     length = tank.length
     if length is None:
-        length = 2.0 * (damping_length + clearance + excursion) + diameter
+        length = 2.0 * (damping_length + clearance + excursion_x) + width
         # a whole number of spacings: the fluid lattice then ends half a spacing from the right
         # wall, as at the left (a fraction rounded up put the last column 0.6 dx from the wall
         # layer, and its bottom particle was pushed through the wall at KC = 7, D/dx = 8)
-        numerics = data.get("numerics") if isinstance(data.get("numerics"), dict) else {}
-        dx = numerics.get("spacing")
-        if _number(dx) and dx > 0:
+        if dx is not None:
             length = math.ceil(length / dx - 1e-9) * dx
     if 2.0 * damping_length >= length:
         raise ValueError(f"tank.length = {length:g} is not longer than its two damping zones "
                          f"(2 x {damping_length:g}): lengthen the tank or shorten tank.damping_length")
+    # the still level is the top of the fluid lattice: whole rows of spacing dx (Case.water_depth)
+    depth = math.floor(tank.depth / dx + 1e-9) * dx if dx is not None else tank.depth
     headroom = tank.headroom if tank.headroom is not None else 0.5 * tank.depth
-    gap = tank.gap_over_diameter * diameter
-    centre_y = tank.depth - gap - (0.5 * diameter if tank.gap_to == "top" else 0.0)
+    gap = tank.gap_over_diameter * size
+    centre_y = depth - gap - (0.5 * height if tank.gap_to == "top" else 0.0)
     centre_x = tank.body_x if tank.body_x is not None else 0.5 * length
-    if centre_y + 0.5 * diameter > tank.depth:
-        raise ValueError(f"tank.gap_over_diameter = {tank.gap_over_diameter:g} with gap_to = 'centre' puts the top "
-                         f"of bodies.{name} above the free surface (need H/D >= 0.5)")
-    if centre_y - 0.5 * diameter <= 0.0:
+    top, bottom = centre_y + 0.5 * height + excursion_y, centre_y - 0.5 * height - excursion_y
+    if top > depth:
+        raise ValueError(f"tank.gap_over_diameter = {tank.gap_over_diameter:g} with gap_to = '{tank.gap_to}' puts the "
+                         f"top of bodies.{name} above the free surface during its motion (at y = {top:g}, the still "
+                         f"level is {depth:g})")
+    if bottom <= 0.0:
         raise ValueError(f"tank.gap_over_diameter = {tank.gap_over_diameter:g}: bodies.{name} touches or cuts the "
-                         f"bottom of a tank {tank.depth:g} deep (its lowest point at y = {centre_y - 0.5 * diameter:g})")
+                         f"bottom of a tank {depth:g} deep (its lowest point at y = {bottom:g})")
     domain = data.setdefault("domain", {})
     if not isinstance(domain, dict):
         return data
@@ -200,8 +210,12 @@ def harmonic_period(data: dict[str, Any], name: str | None = None) -> tuple[str,
     if b is None:
         return None
     shape = b.get("shape", "circle")
-    size = b.get("diameter") if shape == "circle" else (
-        min(b.get("width", 0.0), b.get("height", 0.0)) if shape == "rectangle" else None)
+    if shape == "circle":
+        size = b.get("diameter")
+    elif shape == "rectangle" and _number(b.get("width")) and _number(b.get("height")):
+        size = min(b["width"], b["height"])
+    else:
+        return None
     kc = b["motion"].get("kc")
     u_m = b["motion"].get("max_velocity", fluid.get("reference_velocity", 1.0))
     if not all(_number(v) and v > 0 for v in (size, kc, u_m)):
@@ -218,6 +232,10 @@ def expand_periods(data: dict[str, Any]) -> dict[str, Any]:
         return data
     output = data.get("output") if isinstance(data.get("output"), dict) else {}
     found = harmonic_period(data, output.get("phases_body"))
+    bodies = data.get("bodies") if isinstance(data.get("bodies"), dict) else {}
+    if found is None and any(isinstance(b, dict) and isinstance(b.get("motion"), dict)
+                             and b["motion"].get("type") == "harmonic" for b in bodies.values()):
+        return data  # a harmonic body whose fields do not read: its own validation names them
     if found is None:
         raise ValueError("time.periods: needs one circle or rectangle body with a harmonic motion (or name it in "
                          "output.phases_body); give time.end otherwise")

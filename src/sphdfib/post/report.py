@@ -480,7 +480,9 @@ def _validate_hydrostatic(ctx: _Context) -> None:
                                        f"max_fluid |u| / sqrt(g H) at t = {t:.6g}")
     ctx.details["hydrostatic"] = {"t": t, "depth": depth, "g": g, "interior_particles": int(interior.sum())}
     if ctx.gauge_series is not None:
-        worst = max((np.nanmax(np.abs(v)) for k, v in ctx.gauge_series.items() if k != "t"), default=np.nan)
+        values = [np.asarray(v, dtype=float) for k, v in ctx.gauge_series.items() if k != "t"]
+        # a dry (NaN) sample anywhere fails the metric: it is never the still level
+        worst = float(np.max(np.abs(np.concatenate(values)))) if values else float("nan")
         ctx.metrics["gauge_error"] = _metric(
             float(worst) / case.dx, TOLERANCES["hydrostatic_gauge"],
             f"max |eta| / dx over every gauge and row of gauges.csv (the still level is the fill height; "
@@ -609,7 +611,7 @@ def _gauges(ctx: _Context) -> None:
     period = None
     harmonic = [n for n, b in case.bodies.items() if b.motion.type == "harmonic"]
     if harmonic:
-        b = case.bodies[harmonic[0]]
+        b = case.bodies[case.output.phases_body if case.output.phases_body in harmonic else harmonic[0]]
         size = b.diameter or min(b.width or np.inf, b.height or np.inf)
         period = b.motion.kc * size / (b.motion.max_velocity or case.fluid.reference_velocity)
     detail = {}
