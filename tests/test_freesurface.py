@@ -200,19 +200,16 @@ def test_standing_wave_period_within_one_percent_at_a_coarse_spacing():
     """Two periods at dx = H/25, h/dx = 2 (the validation runs five at H/50, validation/free_surface):
     the zero crossings of the antinode gauge against w^2 = g k tanh(k H), within the 1 % of
     method.md section 10. Measured +0.42 % (with h/dx = 1.5 it was -1.25 %)."""
-    from sphdfib.gauges import WaveGauges
+    from sphdfib.gauges import gauge_elevations
 
     case = load_case(CASES / "standing_wave.toml", ["numerics.spacing=0.04", "time.end=11.0"])
     sim = Simulation(case)
-    gauges = WaveGauges.__new__(WaveGauges)
-    gauges.case, gauges.names = case, ["antinode"]
-    gauges.x = [case.gauge_x("antinode")]
     t, eta = [], []
     while not sim.finished:
         sim.advance()
         if sim.step % 10 == 0:
             t.append(sim.t)
-            eta.append(gauges.elevations(sim.ps)[0])
+            eta.append(gauge_elevations(case, sim.ps, ["antinode"])[0])
     fit = oscillation_period(np.array(t), np.array(eta))
     theory = standing_wave_period(4.0, 1.0, 1.0, mode=2)
     assert abs(fit["period"] / theory - 1.0) < 0.01
@@ -280,16 +277,13 @@ def test_freesurface_cylinder_run_writes_gauges_spectra_and_figures(tmp_path):
 def test_gauge_at_a_periodic_end_sees_across_it():
     """A gauge at x = 0 of the periodic standing wave reads the initial crest a (the
     reviewer's case: without images it read -0.97 H)."""
-    from sphdfib.gauges import WaveGauges
+    from sphdfib.gauges import gauge_elevations
+    from sphdfib.physics.eos import equation_of_state
 
     case = load_case(CASES / "standing_wave.toml", ["gauges.antinode.x=0.0"])
     ps = build_particles(case)
-    from sphdfib.physics.eos import equation_of_state
-
     equation_of_state(ps.rho, ps.mass, case.c0, 0.0, ps.pterm, ps.vol)
-    gauges = WaveGauges.__new__(WaveGauges)
-    gauges.case, gauges.names, gauges.x = case, ["antinode"], [0.0]
-    assert gauges.elevations(ps)[0] == pytest.approx(case.fluid.wave_amplitude, abs=0.1 * case.dx)
+    assert gauge_elevations(case, ps, ["antinode"])[0] == pytest.approx(case.fluid.wave_amplitude, abs=0.1 * case.dx)
 
 
 @pytest.mark.parametrize("case_file, overrides, message", [

@@ -9,7 +9,7 @@ import pytest
 
 from sphdfib import analytic
 from sphdfib.case import load_case
-from sphdfib.gauges import WaveGauges
+from sphdfib.gauges import gauge_elevations
 from sphdfib.particles import FLUID
 from sphdfib.simulation import Simulation
 
@@ -95,11 +95,9 @@ def test_hydrostatic_tank_pressure_and_velocity():
     # nothing leaks through the walls
     assert ps.x[fluid].min() > 0 and ps.x[fluid].max() < case.domain.length and ps.y[fluid].min() > 0
     # the wave gauges find the still level within dx/10 (method.md section 10)
-    gauges = WaveGauges.__new__(WaveGauges)
-    gauges.case, gauges.names = case, list(case.gauges)
-    gauges.x = [case.gauge_x(n) for n in gauges.names]
-    assert len(gauges.x) == 3
-    assert max(abs(e) for e in gauges.elevations(ps)) < 0.1 * case.dx
+    eta = gauge_elevations(case, ps)
+    assert len(eta) == 3
+    assert max(abs(e) for e in eta) < 0.1 * case.dx
 
 
 def test_mass_and_momentum_conserved_in_periodic_flow():

@@ -81,27 +81,27 @@ def surface_height(xg: float, x: np.ndarray, y: np.ndarray, vol: np.ndarray, h: 
                                      n_points, THRESHOLD))
 
 
+def gauge_elevations(case: Case, ps, names=None) -> list[float]:
+    """Elevation eta = y_s - H_w at the case's gauges (all, or ``names``), from the volumes in ``ps``."""
+    # from half a spacing above the bottom wall's face to the top of the box
+    y0, y1 = 0.5 * case.dx, case.domain.height
+    period = case.domain.length if case.domain.periodic_x else 0.0
+    return [surface_height(case.gauge_x(n), ps.x, ps.y, ps.vol, case.h, case.dx, y0, y1, period_x=period)
+            - case.water_depth for n in (case.gauges if names is None else names)]
+
+
 class WaveGauges:
     """Writer of gauges.csv: t and the elevation eta = y_s - H_w of every gauge of the case."""
 
     def __init__(self, directory: Path, case: Case, resume_time=None):
         self.case = case
         self.names = list(case.gauges)
-        self.x = [case.gauge_x(n) for n in self.names]
         path = Path(directory) / "gauges.csv"
         self.writer = CSVSeriesWriter(path, ["t", *self.names], resume_time=resume_time if path.exists() else None)
 
-    def elevations(self, ps) -> list[float]:
-        case = self.case
-        # from half a spacing above the bottom wall's face to the top of the box
-        y0, y1 = 0.5 * case.dx, case.domain.height
-        period = case.domain.length if case.domain.periodic_x else 0.0
-        return [surface_height(xg, ps.x, ps.y, ps.vol, case.h, case.dx, y0, y1, period_x=period) - case.water_depth
-                for xg in self.x]
-
     def __call__(self, sim) -> None:
         sim.scheme.update_pressure(sim.ps)  # V = m / rho of the current density
-        self.writer.append([sim.t, *self.elevations(sim.ps)])
+        self.writer.append([sim.t, *gauge_elevations(self.case, sim.ps, self.names)])
 
     def close(self) -> None:
         self.writer.close()
