@@ -118,6 +118,87 @@ def test_local_cluster_binds_to_loopback():
         cluster.close()
 
 
+def _fresh_parallel_compile_in_worker():
+    """Runs in a worker: pin the pool as a point does, then compile a parallel function that no
+    cache holds (numba re-reads NUMBA_NUM_THREADS from the environment when it compiles)."""
+    import numba
+
+    from sphdfib.sweep import pin_numba_threads
+
+    n = pin_numba_threads(1)
+
+    @numba.njit(parallel=True)
+    def total(a):
+        s = 0.0
+        for i in numba.prange(a.size):
+            s += a[i]
+        return s
+
+    assert total(np.ones(7)) == 7.0
+    return n, numba.config.NUMBA_NUM_THREADS, os.environ["NUMBA_NUM_THREADS"], numba.get_num_threads()
+
+
+def test_worker_thread_pool_agrees_with_its_environment():
+    """distributed may import numba in a worker before the cluster's environment reaches it; the
+    first compilation in a task then failed with "Cannot set NUMBA_NUM_THREADS to a different value"."""
+    import sys
+
+    import cloudpickle
+
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the workers cannot import this test module
+    client, cluster = connect(None, workers=1, threads_per_worker=1)
+    try:
+        (result,) = client.run(_fresh_parallel_compile_in_worker).values()
+    finally:
+        client.close()
+        cluster.close()
+    assert result == (1, 1, "1", 1)
+
+
+def test_point_selection_runs_only_the_named_points(tmp_path):
+    path = sweep_file(tmp_path, '"fluid.reynolds" = [10.0, 20.0]')
+    out = tmp_path / "sweep"
+    res = runner.invoke(app, ["sweep", str(path), "--out", str(out), "--point", "reynolds30"])
+    assert res.exit_code == 2 and "unknown point(s) reynolds30" in res.output and "reynolds10" in res.output
+    assert not out.exists()
+    res = runner.invoke(app, ["sweep", str(path), "--out", str(out), "--workers", "1", "--point", "reynolds20"])
+    assert res.exit_code == 0, res.output
+    assert "1/1 points finished" in res.output
+    assert (out / "runs" / "reynolds20" / "summary.json").is_file() and not (out / "runs" / "reynolds10").exists()
+    status = json.loads((out / "status.json").read_text())
+    assert set(status) == {"reynolds20"}
+    # the whole sweep: the selected point is skipped, the other runs, both are aggregated
+    res = runner.invoke(app, ["sweep", str(path), "--out", str(out), "--workers", "1"])
+    assert res.exit_code == 0, res.output
+    status = json.loads((out / "status.json").read_text())
+    assert status["reynolds20"]["action"] == "skipped" and status["reynolds10"]["action"] == "ran"
+
+
+def test_points_are_submitted_longest_first(tmp_path, monkeypatch):
+    import sphdfib.sweep as sweep_mod
+
+    sw = load_sweep(sweep_file(tmp_path, '"fluid.reynolds" = [10.0, 20.0, 30.0]'))
+    submitted = []
+
+    class FakeClient:
+        def submit(self, fn, case_toml, run_dir, *args, key=None, pure=None, priority=0):
+            submitted.append((Path(run_dir).name, priority))
+            return key
+
+        def close(self):
+            pass
+
+    monkeypatch.setattr(sweep_mod, "connect", lambda *a, **k: (FakeClient(), None))
+    monkeypatch.setattr(sweep_mod, "warm_numba_cache", lambda case: 0.0)
+    import distributed
+
+    monkeypatch.setattr(distributed, "as_completed", lambda futures: iter(()))
+    run_sweep(sw, tmp_path / "o", workers=1, threads_per_worker=1,
+              costs={"reynolds10": 5.0, "reynolds20": 50.0, "reynolds30": 20.0})
+    assert [n for n, _ in submitted] == ["reynolds20", "reynolds30", "reynolds10"]
+    assert [pr for _, pr in submitted] == sorted((pr for _, pr in submitted), reverse=True)
+
+
 # ------------------------------------------------------------------ running on a LocalCluster
 def test_sweep_records_failures_aggregates_and_reruns_only_what_is_missing(tmp_path):
     import xarray as xr

@@ -203,23 +203,31 @@ def sweep(
     overrides: Annotated[Optional[list[str]], typer.Option(
         "--set", help="section.key=value added to the sweep's [set] for every point, e.g. numerics.spacing=0.05 "
         "(repeatable)")] = None,
+    points: Annotated[Optional[list[str]], typer.Option(
+        "--point", help="run only this point (its name as --dry-run lists it; repeatable); the others are left "
+        "as they are and still aggregated")] = None,
     verbose: Annotated[bool, typer.Option("--verbose", "-v")] = False,
 ):
-    """Run a parameter sweep: one run directory per point, on dask.distributed; resumable."""
+    """Run a parameter sweep: one run directory per point, on dask.distributed; resumable.
+
+    The points still to run are handed to the workers longest (by the estimate) first."""
     import os
 
     _setup_logging(verbose)
-    from .sweep import SweepError, load_sweep, plan_workers, point_state, run_sweep
+    from .sweep import SweepError, load_sweep, plan_workers, point_state, run_sweep, select_points
 
     try:
         sw = load_sweep(sweep_file, overrides or [])
+        chosen = {p.name for p in select_points(sw, points)}
     except SweepError as exc:
         _fail(str(exc))
     root = out_dir or Path("sweeps") / sw.name
     if data_dir is None and os.environ.get("SPHDFIB_DATA_DIR"):
         data_dir = Path(os.environ["SPHDFIB_DATA_DIR"])
-    workers, threads = plan_workers(len(sw.points), workers, threads_per_worker)
-    table = Table(title=f"sweep {sw.name}: {len(sw.points)} points into {root}")
+    workers, threads = plan_workers(len(chosen), workers, threads_per_worker)
+    table = Table(title=f"sweep {sw.name}: {len(sw.points)} points into {root}"
+                  + (f" ({len(chosen)} selected)" if points else ""))
+    table.add_column("point")
     for key in sw.axes:
         table.add_column(key)
     table.add_column("particles", justify="right")
@@ -227,12 +235,16 @@ def sweep(
     table.add_column("estimate", justify="right")
     table.add_column("state")
     total = 0.0
+    costs = {}
     for p in sw.points:
         state, _ = point_state(p.run_dir(root), p.case)
         e = estimate(p.case)  # exits 2 with the message if a point cannot be built
-        if state in ("new", "resume"):
+        costs[p.name] = e["seconds"]
+        if p.name not in chosen:
+            state = f"not selected ({state})"
+        elif state in ("new", "resume"):
             total += e["seconds"]
-        table.add_row(*[str(v) for v in p.values.values()], f"{e['total']:,}", f"{p.case.n_steps:,}",
+        table.add_row(p.name, *[str(v) for v in p.values.values()], f"{e['total']:,}", f"{p.case.n_steps:,}",
                       _duration(e["seconds"]), state)
     out.print(table)
     # the reference throughput is that of all the cores; the workers share them
@@ -248,11 +260,12 @@ def sweep(
 
     try:
         status = run_sweep(sw, root, scheduler=scheduler, workers=workers, threads_per_worker=threads,
-                           data_dir=data_dir, on_result=show)
+                           data_dir=data_dir, on_result=show, only=points, costs=costs)
     except SweepError as exc:
         _fail(str(exc))
     except OSError as exc:
         _fail(f"{root}: cannot write the sweep directory ({exc.strerror or exc})", EXIT_WRITE_FAILED)
+    status = {k: v for k, v in status.items() if k in chosen}
     bad = {k: v for k, v in status.items() if v.get("status") != "finished"}
     out.print(f"{len(status) - len(bad)}/{len(status)} points finished; results in {root / 'sweep.nc'}")
     if bad:

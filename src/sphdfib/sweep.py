@@ -44,7 +44,7 @@ import tomllib
 import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Iterable
 
 import numpy as np
 
@@ -347,6 +347,28 @@ def _clear_unstarted(path: Path) -> bool:
     return False
 
 
+def pin_numba_threads(threads: int) -> int:
+    """Size this process's numba thread pool to ``threads`` (at most the pool once launched) and
+    return the count in use.
+
+    numba re-reads NUMBA_NUM_THREADS from the environment whenever it compiles, and refuses a
+    value different from the launched pool's; a dask worker may import numba before the
+    cluster's environment reaches it (distributed 2026.11 does), so its config and its
+    environment can disagree and the first compilation in a task then fails. The environment is
+    made to agree with the pool here."""
+    import numba
+    from numba.np.ufunc import parallel
+
+    if not getattr(parallel, "_is_initialized", False):  # no pool yet: size it now
+        os.environ["NUMBA_NUM_THREADS"] = str(max(1, int(threads)))
+        numba.config.reload_config()
+    else:
+        os.environ["NUMBA_NUM_THREADS"] = str(numba.config.NUMBA_NUM_THREADS)
+    n = max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS))
+    numba.set_num_threads(n)
+    return n
+
+
 def run_point(case_toml: str, run_dir: str, threads: int, data_dir: str | None = None) -> dict[str, Any]:
     """Run (or resume, or skip) one sweep point; executed in a dask worker. A run that diverges
     or fails is not raised but returned as the outcome (and recorded in its run directory)."""
@@ -361,7 +383,7 @@ def run_point(case_toml: str, run_dir: str, threads: int, data_dir: str | None =
         from .runner import RunInterrupted, run_case
         from .simulation import SimulationDiverged
 
-        numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+        pin_numba_threads(threads)
         case = _parse(tomllib.loads(case_toml), str(path / "case.toml"))
         _clear_unstarted(path)
         state, why = point_state(path, case)
@@ -452,14 +474,36 @@ def plan_workers(n_points: int, workers: int | None, threads: int | None) -> tup
     return workers, threads or max(1, cores // workers)
 
 
+def select_points(sweep: Sweep, only: Iterable[str] | None) -> list[Point]:
+    """The points named in ``only`` (all of them for None), in the sweep's order; an unknown name
+    is a SweepError that lists the sweep's points."""
+    if only is None:
+        return list(sweep.points)
+    wanted = list(only)
+    names = [p.name for p in sweep.points]
+    unknown = [n for n in wanted if n not in names]
+    if unknown:
+        raise SweepError(f"unknown point(s) {', '.join(unknown)}; the sweep {sweep.name!r} has: {', '.join(names)}")
+    if not wanted:
+        raise SweepError("no points selected (give at least one point name)")
+    return [p for p in sweep.points if p.name in wanted]
+
+
 def run_sweep(sweep: Sweep, out: str | Path, *, scheduler: str | None = None, workers: int | None = None,
               threads_per_worker: int | None = None, data_dir: str | Path | None = None,
-              on_result: Callable[[Point, dict], None] | None = None) -> dict[str, dict]:
+              on_result: Callable[[Point, dict], None] | None = None,
+              only: Iterable[str] | None = None, costs: dict[str, float] | None = None) -> dict[str, dict]:
     """Run every point of ``sweep`` into ``out``; returns point name -> outcome.
+
+    ``only``: names of the points to run (the others are neither run nor touched, and keep the
+    status an earlier call recorded). ``costs``: estimated seconds per point name; the points are
+    then handed to the workers longest first, so that a long point does not start last and leave
+    the other workers idle while it runs.
 
     With ``scheduler``, the workers must see ``out`` at the same absolute path (a shared file
     system), and should run one task each (``dask worker --nthreads 1``): every point is a
     numba-parallel run of its own."""
+    selected = select_points(sweep, only)
     root = Path(out).resolve()
     root.mkdir(parents=True, exist_ok=True)
     (root / "runs").mkdir(exist_ok=True)
@@ -479,7 +523,7 @@ def run_sweep(sweep: Sweep, out: str | Path, *, scheduler: str | None = None, wo
     status = {k: v for k, v in old.items() if k in names}  # points of an earlier, different sweep: dropped
     workers, threads = plan_workers(len(sweep.points), workers, threads_per_worker)
     todo = []
-    for p in sweep.points:
+    for p in selected:
         state, why = point_state(p.run_dir(root), p.case)
         if state == "skip" and (p.run_dir(root) / "summary.json").is_file():
             status[p.name] = {"status": run_status(p.run_dir(root)), "action": "skipped", "values": p.values}
@@ -491,13 +535,16 @@ def run_sweep(sweep: Sweep, out: str | Path, *, scheduler: str | None = None, wo
         if on_result:
             on_result(p, status[p.name])
     if todo:
+        if costs:
+            todo.sort(key=lambda p: -costs.get(p.name, 0.0))
         client, cluster = connect(scheduler, workers, threads)  # an unreachable scheduler fails here
         try:
             warm_numba_cache(todo[0].case)  # the local workers then load the step from the cache
             token = uuid.uuid4().hex[:8]  # fresh task keys: never attach to tasks of an earlier call
             futures = {client.submit(run_point, p.case.to_toml(), str(p.run_dir(root)), threads,
                                      None if data_dir is None else str(Path(data_dir).resolve()),
-                                     key=f"{sweep.name}-{p.name}-{token}", pure=False): p for p in todo}
+                                     key=f"{sweep.name}-{p.name}-{token}", pure=False,
+                                     priority=len(todo) - i): p for i, p in enumerate(todo)}
             from distributed import as_completed
 
             for fut in as_completed(futures):
