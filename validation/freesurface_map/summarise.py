@@ -10,6 +10,11 @@ peak-to-trough), mean and rms C_y, the dominant harmonic of C_x, C_y and the ele
 cylinder and 3 D away, and a particle-distribution check over the last snapshot: the share of
 fluid particles deeper than 2h whose nearest neighbour is closer than dx/2 (clustering) and whose
 Shepard kernel sum is below 0.9 (voids).
+
+Run output is not kept in the repository, so a point that is not finished in the sweep directory
+but is recorded as finished in results.json keeps its recorded row (with the date and commit it
+was run at): the study can be completed over several sessions, and the table says which rows came
+from which. ``--no-recorded`` summarises the sweep directory alone.
 """
 
 from __future__ import annotations
@@ -45,11 +50,26 @@ def distribution_check(run_dir: Path) -> dict:
             "void_share": float((np.asarray(s) < 0.9).mean())}
 
 
+def _row(r: dict) -> str:
+    check = r.get("distribution") or {}
+    when = f"{r['run_on']} ({r['git_commit']})" if r.get("run_on") else "-"
+    return (f"| {r['kc']:g} | {r['h_over_d']:g} | {r['status']} | {when} | {r['wall_seconds']:.0f} | "
+            f"{r['wave_amplitude_6D']:.3g} | {r['cy_mean']:.3g} | {r['cy_rms']:.3g} ({r['cy_rms_about_mean']:.3g}) | "
+            f"{r['dominant']['cx'][:2]} | {r['dominant']['cy']} | {r['dominant']['eta_above']} | "
+            f"{r['dominant']['eta_right3']} | {100 * check.get('clustered_share', np.nan):.2f} % | "
+            f"{100 * check.get('void_share', np.nan):.2f} % |")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sweep", type=Path, default=HERE / "runs" / "sweep")
     ap.add_argument("--study", type=Path, default=ROOT / "studies" / "freesurface_map.toml")
+    ap.add_argument("--no-recorded", action="store_true", help="ignore the rows recorded in results.json")
     args = ap.parse_args()
+    recorded = {}
+    if not args.no_recorded and (HERE / "results.json").is_file():
+        recorded = {k: v for k, v in json.loads((HERE / "results.json").read_text()).items()
+                    if v.get("status") == "finished"}
     import xarray as xr
 
     from sphdfib.sweep import aggregate, load_sweep
@@ -61,9 +81,9 @@ def main() -> None:
     for name in ("map.png", "trends.png"):
         if (args.sweep / "figures" / name).is_file():
             shutil.copyfile(args.sweep / "figures" / name, HERE / "figures" / name)
-    rows = ["| KC | H/D | status | wall (s) | wave amplitude at 6 D | mean C_y | rms C_y (about mean) | "
+    rows = ["| KC | H/D | status | run on (commit) | wall (s) | wave amplitude at 6 D | mean C_y | rms C_y (about mean) | "
             "C_x dominant | C_y dominant (h1, h2) | eta above (h1, h2) | eta 3 D (h1, h2) | clustered | voids |",
-            "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     results = {}
     for p in sw.points:
         kc, hd = p.values["bodies.cylinder.motion.kc"], p.values["tank.gap_over_diameter"]
@@ -79,6 +99,10 @@ def main() -> None:
                 return "-"
             return f"{int(np.nanargmax(amps)) + 1}f ({amps[0]:.3g}, {amps[1]:.3g})"
 
+        if status != "finished" and p.name in recorded:
+            results[p.name] = r = recorded[p.name]
+            rows.append(_row(r))
+            continue
         check = {}
         if status == "finished":
             try:
@@ -94,11 +118,10 @@ def main() -> None:
                                                                    ("eta_above", "eta_above"),
                                                                    ("eta_right3", "eta_right3"))},
                            "distribution": check}
-        r = results[p.name]
-        rows.append(f"| {kc:g} | {hd:g} | {status} | {r['wall_seconds']:.0f} | {r['wave_amplitude_6D']:.3g} | "
-                    f"{r['cy_mean']:.3g} | {r['cy_rms']:.3g} ({r['cy_rms_about_mean']:.3g}) | {r['dominant']['cx'][:2]} | "
-                    f"{r['dominant']['cy']} | {r['dominant']['eta_above']} | {r['dominant']['eta_right3']} | "
-                    f"{100 * check.get('clustered_share', np.nan):.2f} % | {100 * check.get('void_share', np.nan):.2f} % |")
+        if status == "finished":
+            prov = json.loads((p.run_dir(args.sweep) / "provenance.json").read_text())
+            results[p.name].update(run_on=prov["start_time"][:10], git_commit=(prov.get("git_commit") or "")[:7])
+        rows.append(_row(results[p.name]))
     (HERE / "results.json").write_text(json.dumps(results, indent=2) + "\n")
     (HERE / "results.md").write_text("\n".join(rows) + "\n")
     print("\n".join(rows))
