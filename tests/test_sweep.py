@@ -362,3 +362,18 @@ def test_fundamentals_table_names_the_dominant_harmonic(tmp_path):
     assert rows[0].startswith("bodies.cylinder.motion.kc,cylinder_spectrum_cy_h1")
     assert rows[1].endswith(",1f") and rows[2].endswith(",2f")
     assert "2f (0.1, 0.8)" in md.read_text()
+
+
+def test_aggregate_status_follows_the_run_directory_except_for_refused_points(tmp_path):
+    from sphdfib.sweep import _point_status
+
+    run = tmp_path / "run"
+    assert _point_status({}, run) == "not run"
+    assert _point_status({"status": "failed", "action": "ran"}, run) == "failed"  # died before it wrote anything
+    run.mkdir()
+    (run / "provenance.json").write_text(json.dumps({"status": "running"}))
+    # an earlier attempt failed; the re-run now in progress is what the run directory says
+    assert _point_status({"status": "failed", "action": "ran"}, run) == "running"
+    # a directory that holds another case: its status is not this point's
+    (run / "provenance.json").write_text(json.dumps({"status": "finished"}))
+    assert _point_status({"status": "failed", "action": "refused"}, run) == "failed"

@@ -621,6 +621,15 @@ def _spectrum_scalars(prefix: str, spec: dict) -> dict[str, float]:
     return out
 
 
+def _point_status(recorded: dict, run_dir: Path) -> str:
+    """A point's status for the aggregate: the run directory's own record (live while a re-run is
+    going on), except where the sweep refused the point (its directory holds another case, whose
+    status is not this point's); then what the sweep recorded; else "not run"."""
+    if recorded.get("action") == "refused":
+        return recorded.get("status") or "failed"
+    return run_status(run_dir) or recorded.get("status") or "not run"
+
+
 def aggregate(sweep: Sweep, root: Path) -> Path | None:
     """sweep.nc: every scalar result as a variable over the axes (NaN where a point has none)."""
     import xarray as xr
@@ -628,8 +637,7 @@ def aggregate(sweep: Sweep, root: Path) -> Path | None:
     status = json.loads((root / "status.json").read_text()) if (root / "status.json").exists() else {}
     dims = list(sweep.axes)
     shape = tuple(len(v) for v in sweep.axes.values())
-    states = {p.name: status.get(p.name, {}).get("status") or run_status(p.run_dir(root)) or "not run"
-              for p in sweep.points}
+    states = {p.name: _point_status(status.get(p.name, {}), p.run_dir(root)) for p in sweep.points}
     # results of finished points only: a diverged run's last row is not a result
     per_point = {p.name: point_scalars(p.run_dir(root)) if states[p.name] == "finished" else {}
                  for p in sweep.points}

@@ -50,6 +50,38 @@ def distribution_check(run_dir: Path) -> dict:
             "void_share": float((np.asarray(s) < 0.9).mean())}
 
 
+def plot_trends(results: dict, path: Path) -> Path:
+    """Wave amplitude 6 D away, mean C_y and rms C_y (about the mean) against H/D per KC, from
+    every finished point of the table (this sweep's and the recorded ones)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = (("wave_amplitude_6D", "wave amplitude at 6 D (/D)"), ("cy_mean", "mean C_y (buoyancy excluded)"),
+              ("cy_rms_about_mean", "rms C_y about the mean"))
+    fig, axes = plt.subplots(1, 3, figsize=(11, 3.4), constrained_layout=True)
+    kcs = sorted({r["kc"] for r in results.values()})
+    for ax, (key, label) in zip(axes, panels):
+        for kc, marker in zip(kcs, "osD^v"):
+            pts = sorted((r["h_over_d"], r[key]) for r in results.values()
+                         if r["kc"] == kc and r["status"] == "finished" and np.isfinite(r[key]))
+            if pts:
+                hd, val = zip(*pts)
+                ax.plot(hd, val, marker=marker, label=f"KC = {kc:g}")
+        ax.set_xlabel("H/D (still surface to the top of the cylinder)")
+        ax.set_title(label, fontsize=9)
+        ax.grid(alpha=0.3)
+    axes[1].axhline(0.0, color="0.5", lw=0.8)
+    axes[0].legend(fontsize=8)
+    n = sum(r["status"] == "finished" for r in results.values())
+    fig.suptitle(f"Cylinder beneath a free surface, Fr = 0.35, Re = 100, D/dx = 8: {n} of {len(results)} points",
+                 fontsize=10)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
 def _row(r: dict) -> str:
     check = r.get("distribution") or {}
     when = f"{r['run_on']} ({r['git_commit']})" if r.get("run_on") else "-"
@@ -122,6 +154,7 @@ def main() -> None:
             prov = json.loads((p.run_dir(args.sweep) / "provenance.json").read_text())
             results[p.name].update(run_on=prov["start_time"][:10], git_commit=(prov.get("git_commit") or "")[:7])
         rows.append(_row(results[p.name]))
+    plot_trends(results, HERE / "figures" / "trends_all.png")
     (HERE / "results.json").write_text(json.dumps(results, indent=2) + "\n")
     (HERE / "results.md").write_text("\n".join(rows) + "\n")
     print("\n".join(rows))

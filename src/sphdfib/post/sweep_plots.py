@@ -109,7 +109,8 @@ def plot_flow_map(sweep, root: Path, ds, path: Path) -> Path:
                                             period=(d.length if d.periodic_x else 0.0, d.height if d.periodic_y else 0.0))
             om = vorticity(x, y, vel[..., 0], vel[..., 1]) * case.fluid.reference_length / case.fluid.reference_velocity
             finite = om[np.isfinite(om)]
-            vmax = float(np.percentile(np.abs(finite), 98)) if finite.size else 1.0
+            vmax = float(np.percentile(np.abs(finite), 98)) if finite.size else 0.0
+            vmax = vmax if vmax > 0.0 else 1.0  # a fluid at rest (a run's first snapshot): a blank panel
             ax.contourf(x, y, np.clip(om, -vmax, vmax), levels=np.linspace(-vmax, vmax, 17), cmap="RdBu_r")
             kind = np.asarray(data["kind"]).ravel()
             solid = np.asarray(pts)[kind == 2]
