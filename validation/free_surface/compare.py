@@ -85,6 +85,7 @@ def main() -> None:
             d = summary["details"].get("dam_break", {})
             entry["front"] = {"T": d.get("T"), "Z": d.get("Z"), "references": d.get("references")}
             entry["front_against"] = _front_table(np.asarray(d.get("T") or []), np.asarray(d.get("Z") or []), data_dir)
+            entry["reference_spread"] = reference_spread(data_dir)
         results[name] = entry
         for fig in FIGURES[name]:
             src = out / "figures" / f"{fig}.png"
@@ -111,6 +112,20 @@ def _front_table(T, Z, data_dir: Path) -> dict:
     return out
 
 
+def reference_spread(data_dir: Path) -> dict | None:
+    """Koshizuka & Oka's own MPS front against their experiment, at the experiment's points with
+    0 < T <= 3: how far the references themselves are apart (None without both curves)."""
+    from sphdfib.post.freesurface import load_front_reference
+
+    refs = load_front_reference(data_dir)
+    if not {"koshizuka_oka_1996", "koshizuka_oka_1996_mps"} <= set(refs):
+        return None
+    (te, ze), (tm, zm) = refs["koshizuka_oka_1996"], refs["koshizuka_oka_1996_mps"]
+    use = (te > 0) & (te <= 3.0) & (te <= tm.max())
+    err = np.interp(te[use], tm, zm) / ze[use] - 1.0
+    return {"points": int(use.sum()), "max_abs_error": float(np.abs(err).max()), "mean_error": float(err.mean())}
+
+
 def _markdown(results: dict) -> str:
     lines = ["| case | particles | steps | wall (s) | metric | value | tolerance | pass |", "|---|---|---|---|---|---|---|---|"]
     for name, r in results.items():
@@ -128,6 +143,10 @@ def _markdown(results: dict) -> str:
                   "", "| reference | points | max abs error | mean error |", "|---|---|---|---|"]
         for name, e in fa.items():
             lines.append(f"| {name} | {len(e['T'])} | {100 * e['max_abs_error']:.1f} % | {100 * e['mean_error']:+.1f} % |")
+    spread = results.get("dam_break", {}).get("reference_spread")
+    if spread:
+        lines += ["", f"Koshizuka & Oka's own MPS front against their experiment, at the same {spread['points']} points: "
+                  f"max {100 * spread['max_abs_error']:.1f} %, mean {100 * spread['mean_error']:+.1f} %."]
     return "\n".join(lines) + "\n"
 
 
