@@ -763,7 +763,7 @@ def _validate_dam_break(ctx: _Context) -> None:
             detail["koshizuka_oka_errors"] = err
     else:
         ctx.notes.append("dam_break: no Koshizuka & Oka (1996) front data under --data-dir/dam_break "
-                         "(see validation/free_surface/README.md, "Reference data") - front comparison skipped")
+                         "(see validation/free_surface/README.md, 'Reference data') - front comparison skipped")
     detail["references"] = sorted(refs)
     ctx.details["dam_break"] = detail
     ctx.figure("dam_break_front.png", plots.plot_dam_break_front, T, Z, refs, case_name=case.case.name)
