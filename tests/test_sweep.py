@@ -377,3 +377,26 @@ def test_aggregate_status_follows_the_run_directory_except_for_refused_points(tm
     # a directory that holds another case: its status is not this point's
     (run / "provenance.json").write_text(json.dumps({"status": "finished"}))
     assert _point_status({"status": "failed", "action": "refused"}, run) == "failed"
+
+
+def test_sweep_runs_through_an_existing_scheduler_address(tmp_path):
+    """The --scheduler path: a scheduler and a worker started apart from the sweep (as a user's
+    cluster would be), the sweep given only the address."""
+    from distributed import LocalCluster
+
+    path = sweep_file(tmp_path, '"fluid.reynolds" = [10.0, 20.0]')
+    out = tmp_path / "sweep"
+    cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
+                           dashboard_address=None)
+    try:
+        res = runner.invoke(app, ["sweep", str(path), "--out", str(out), "--scheduler", cluster.scheduler_address,
+                                  "--threads-per-worker", "1"])
+        assert res.exit_code == 0, res.output
+        assert "2/2 points finished" in res.output
+        status = json.loads((out / "status.json").read_text())
+        assert {v["status"] for v in status.values()} == {"finished"}
+        for k in status:
+            assert (out / "runs" / k / "summary.json").is_file()
+        assert len(cluster.scheduler_info["workers"]) == 1  # the user's cluster is left running
+    finally:
+        cluster.close()
