@@ -58,17 +58,19 @@ class Lattice:
         ps, g = self.ps, self.grid
         alpha = kernel_alpha(self.h, 2)
         equation_of_state(ps.rho, ps.mass, c0, 0.0, ps.pterm, ps.vol)
-        renormalisation_pass(ps.x, ps.y, ps.u, ps.v, ps.rho, ps.vol, ps.cell, ps.cell_start, g.ncx,
-                             g.ncy, g.period_x, g.period_y, 1 / self.h, alpha, c_corr, renormalise,
+        renormalisation_pass(ps.x, ps.y, ps.u, ps.v, ps.rho, ps.vol, ps.cell_start, ps.occupied, ps.n_occupied,
+                             ps.candidates, g.ncx, g.ncy, g.period_x, g.period_y, 1 / self.h, alpha, c_corr, renormalise,
                              shift_coef, 1.0 / wendland_c2(self.dx, 1 / self.h, alpha), ps.kind, ps.surface, ps.surface_next,
                              ps.grad_rho_x, ps.grad_rho_y, ps.visc_corr_x, ps.visc_corr_y,
                              ps.shift_x, ps.shift_y)
         momentum_pass(ps.x, ps.y, ps.u, ps.v, ps.rho, ps.mass, ps.vol, ps.pterm, ps.grad_rho_x,
-                   ps.grad_rho_y, ps.visc_corr_x, ps.visc_corr_y, ps.cell, ps.cell_start, g.ncx, g.ncy,
+                   ps.grad_rho_y, ps.visc_corr_x, ps.visc_corr_y, ps.cell_start, ps.occupied, ps.n_occupied,
+                   ps.candidates, g.ncx, g.ncy,
                    g.period_x, g.period_y, 1 / self.h, alpha, delta * self.h * c0,
                    hydro_coef[0], hydro_coef[1], nu, accel[0], accel[1], ps.kind, True,
                       self.diffusion_rate, ps.ax, ps.ay)
-        continuity_pass(ps.x, ps.y, ps.u, ps.v, ps.mass, ps.cell, ps.cell_start, g.ncx, g.ncy,
+        continuity_pass(ps.x, ps.y, ps.u, ps.v, ps.mass, ps.cell_start, ps.occupied, ps.n_occupied, ps.candidates,
+                        g.ncx, g.ncy,
                         g.period_x, g.period_y, 1 / self.h, alpha, self.diffusion_rate, ps.density_rate)
         return ps
 

@@ -12,6 +12,14 @@ for a 3 x 3 block of 2h cells but 25 h^2 for a 5 x 5 block of h cells, against t
 12.6 h^2 of the support. Visiting 30 % fewer candidates made the full step 1.3x faster (measured
 in benchmarks/README.md); smaller cells would add ranges faster than they remove candidates.
 
+The pair passes run over the occupied cells, one cell per task: the candidates of the cell's
+stencil (its five ranges) are first copied into a per-thread buffer, one contiguous array per
+field, and every particle of the cell then runs one long loop over that buffer. A stencil row
+holds about 11 candidates, so a loop per row ran 2 vector iterations and a scalar remainder; one
+loop of about 57 candidates per particle made pass 1 1.49x, pass 2 1.34x and pass 3 1.23x faster
+(benchmarks/README.md). Each particle still sums its candidates in the same order, whatever the
+thread count.
+
 Periodic directions use the minimum-image convention inside the pair loop; where a stencil row
 wraps round a periodic x edge it is split into its two contiguous pieces. A periodic direction
 needs at least 2 STENCIL_REACH + 1 cells, so no cell is visited twice.
@@ -29,6 +37,8 @@ from numba import njit, prange
 STENCIL_REACH = 2
 #: index ranges per stencil: two per stencil row (the second is used where a row wraps)
 N_RANGES = 2 * (2 * STENCIL_REACH + 1)
+#: float rows of the per-thread candidate buffer (the most any pair pass copies: pass 2's ten)
+CANDIDATE_FIELDS = 10
 
 
 @dataclass(frozen=True)
@@ -171,6 +181,51 @@ def stencil_ranges(cell_start, c, ncx, ncy, periodic_x, periodic_y):
     r3 = stencil_row(cell_start, stencil_row_index(iy, 1, ncy, periodic_y), ix, ncx, periodic_x)
     r4 = stencil_row(cell_start, stencil_row_index(iy, 2, ncy, periodic_y), ix, ncx, periodic_x)
     return r0 + r1 + r2 + r3 + r4
+
+
+@njit(cache=True)
+def range_image_shift(c, s, ncx, ncy, period_x, period_y):
+    """(sx, sy) to add to the positions of range ``s`` of cell ``c``'s stencil (as stencil_ranges
+    numbers them) so that they are the images nearest the cell: a range that comes from across a
+    periodic edge is shifted by the period. Every pair within the support then has
+    x_i - (x_j + sx) equal to its minimum-image separation, so the pair loops over the candidate
+    buffer need no per-pair wrapping (a floor per candidate stopped the long loop vectorising:
+    pass 3 ran at 0.80x instead of 1.23x)."""
+    iy = c // ncx
+    ix = c - iy * ncx
+    sx = 0.0
+    if s % 2 == 1 and period_x > 0.0:  # the second piece of a row that wraps round x
+        sx = -period_x if ix - STENCIL_REACH < 0 else period_x
+    sy = 0.0
+    if period_y > 0.0:
+        r = iy + s // 2 - STENCIL_REACH
+        if r < 0:
+            sy = -period_y
+        elif r >= ncy:
+            sy = period_y
+    return sx, sy
+
+
+@njit(cache=True)
+def occupied_cells(cell_start, out):
+    """Writes the indices of the non-empty cells, in order, to ``out``; returns their count and
+    the most particles any cell holds.
+
+    The pair passes run in parallel over these cells: a free-surface tank leaves the cells above
+    the water empty, and a parallel loop over all cells would hand one thread mostly empty ones.
+    A stencil holds at most (2 STENCIL_REACH + 1)^2 times the largest occupancy candidates: the
+    length the candidate buffers need (only the filled part of a buffer is ever touched, so the
+    bound may be loose).
+    """
+    k = 0
+    most = 0
+    for c in range(cell_start.shape[0] - 1):
+        count = cell_start[c + 1] - cell_start[c]
+        if count > 0:
+            out[k] = c
+            k += 1
+            most = max(most, count)
+    return k, most
 
 
 @njit(cache=True, inline="always")

@@ -8,9 +8,11 @@ lids and, later, immersed bodies) have volume-of-solid eta = 1 and take the soli
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
-from .neighbours import CellGrid, build_neighbour_order, gather_f8, gather_i8
+from .neighbours import (CANDIDATE_FIELDS, STENCIL_REACH, CellGrid, build_neighbour_order, gather_f8, gather_i8,
+                         occupied_cells)
 
 FLUID = 0
 WALL = 1
@@ -52,6 +54,11 @@ class ParticleSet:
         self._scratch_i = np.empty(n, dtype=INT)
         self.cell_start = np.zeros(1, dtype=np.int64)
         self._cursor = np.zeros(0, dtype=np.int64)
+        self.occupied = np.zeros(0, dtype=INT)
+        self.n_occupied = 0
+        # per-thread candidate buffers of the pair passes (CANDIDATE_FIELDS rows per thread),
+        # sized in sort_by_cell
+        self.candidates = np.zeros((1, CANDIDATE_FIELDS, 0))
         for name in STATE_FLOAT + STATE_INT:
             if getattr(self, name).shape != (n,):
                 raise ValueError(f"particle array {name!r} must have shape ({n},)")
@@ -78,6 +85,15 @@ class ParticleSet:
             self.cell_start = np.zeros(grid.n_cells + 1, dtype=np.int64)
             self._cursor = np.zeros(grid.n_cells, dtype=np.int64)
         build_neighbour_order(grid, self.x, self.y, self.cell, self.order, self.cell_start, self._cursor)
+        if self.occupied.shape[0] != grid.n_cells:
+            self.occupied = np.zeros(grid.n_cells, dtype=INT)
+        self.n_occupied, most = occupied_cells(self.cell_start, self.occupied)
+        need = (2 * STENCIL_REACH + 1) ** 2 * most
+        threads = numba.config.NUMBA_NUM_THREADS  # the pool: thread ids stay below it
+        if self.candidates.shape[2] < need or self.candidates.shape[0] != threads:
+            # with room to spare, so that a denser step does not reallocate every time
+            size = int(need * 1.25) + 16
+            self.candidates = np.zeros((threads, CANDIDATE_FIELDS, size))
         for name in STATE_FLOAT:
             a = getattr(self, name)
             gather_f8(a, self.order, self._scratch_f)
@@ -104,4 +120,5 @@ class ParticleSet:
     def nbytes(self) -> int:
         return sum(getattr(self, k).nbytes for k in STATE_FLOAT + STATE_INT + WORK_FLOAT) + \
             self.cell.nbytes + self.order.nbytes + self._scratch_f.nbytes + self._scratch_i.nbytes + \
-            self.cell_start.nbytes + self._cursor.nbytes + self.surface_next.nbytes
+            self.cell_start.nbytes + self._cursor.nbytes + self.surface_next.nbytes + self.occupied.nbytes + \
+            self.candidates.nbytes

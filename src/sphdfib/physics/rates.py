@@ -17,10 +17,10 @@ pass. The forcing of walls and bodies is applied in between (the corrector).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import get_thread_id, njit, prange
 
 from ..kernels import wendland_c2_f
-from ..neighbours import N_RANGES, minimum_image, periodic_factors, stencil_ranges
+from ..neighbours import N_RANGES, periodic_factors, range_image_shift, stencil_ranges
 from ..particles import WALL
 from .continuity import continuity_pair, density_diffusion_pair
 from .momentum import morris_laplacian_pair, pressure_pair
@@ -29,7 +29,7 @@ from .momentum import morris_laplacian_pair, pressure_pair
 @njit(cache=True, parallel=True, fastmath=True)
 def momentum_pass(
     x, y, u_visc, v_visc, rho, mass, vol, pterm, grad_rho_x, grad_rho_y, visc_corr_x, visc_corr_y,
-    cell, cell_start, ncx, ncy, period_x, period_y, inv_h, alpha,
+    cell_start, occupied, n_occupied, candidates, ncx, ncy, period_x, period_y, inv_h, alpha,
     delta_h_c0, hydro_coef_x, hydro_coef_y, nu, accel_x, accel_y, kind, diffuse_with_walls,
     diffusion_rate, ax, ay,
 ):
@@ -41,71 +41,110 @@ def momentum_pass(
     With ``diffuse_with_walls`` False the density diffusion skips wall partners: Adami walls take
     their density from the fluid, so diffusing into them is meaningless, and doing so let the
     hydrostatic tank drift (interior pressure error 1.8 % of rho0 g H at t = 10 with wall pairs,
-    0.5 % without).
+    0.5 % without). A skipped partner enters the diffusion with zero volume. Runs over the
+    occupied cells with the per-thread ``candidates`` buffer (neighbours.py).
     """
-    n = x.shape[0]
-    px_on, py_on, inv_px, inv_py = periodic_factors(period_x, period_y)
-    for i in prange(n):
-        xi = x[i]
-        yi = y[i]
-        uvi = u_visc[i]
-        vvi = v_visc[i]
-        rhoi = rho[i]
-        pti = pterm[i]
-        gix = grad_rho_x[i]
-        giy = grad_rho_y[i]
-        ddiff = 0.0
-        apx = 0.0
-        apy = 0.0
-        lx = 0.0
-        ly = 0.0
-        ranges = stencil_ranges(cell_start, cell[i], ncx, ncy, px_on, py_on)
+    px_on, py_on, _, _ = periodic_factors(period_x, period_y)
+    for k in prange(n_occupied):
+        c = occupied[k]
+        t = get_thread_id()
+        bx = candidates[t, 0]
+        by = candidates[t, 1]
+        bu = candidates[t, 2]
+        bv = candidates[t, 3]
+        brho = candidates[t, 4]
+        bmass = candidates[t, 5]
+        bvol = candidates[t, 6]  # the diffusion's V_j: zero for a skipped wall partner
+        bpt = candidates[t, 7]
+        bgx = candidates[t, 8]
+        bgy = candidates[t, 9]
+        ranges = stencil_ranges(cell_start, c, ncx, ncy, px_on, py_on)
+        m = 0
         for s in range(N_RANGES):
-            for j in range(np.uint64(ranges[2 * s]), np.uint64(ranges[2 * s + 1])):
-                dx = minimum_image(xi - x[j], period_x, inv_px)
-                dy = minimum_image(yi - y[j], period_y, inv_py)
-                r2 = dx * dx + dy * dy
-                f = wendland_c2_f(np.sqrt(r2), inv_h, alpha)
-                mj = mass[j]
+            shx, shy = range_image_shift(c, s, ncx, ncy, period_x, period_y)
+            for j in range(ranges[2 * s], ranges[2 * s + 1]):
+                bx[m] = x[j] + shx
+                by[m] = y[j] + shy
+                bu[m] = u_visc[j]
+                bv[m] = v_visc[j]
+                brho[m] = rho[j]
+                bmass[m] = mass[j]
+                bvol[m] = vol[j] if (kind[j] != WALL or diffuse_with_walls) else 0.0
+                bpt[m] = pterm[j]
+                bgx[m] = grad_rho_x[j]
+                bgy[m] = grad_rho_y[j]
+                m += 1
+        for i in range(cell_start[c], cell_start[c + 1]):
+            xi = x[i]
+            yi = y[i]
+            uvi = u_visc[i]
+            vvi = v_visc[i]
+            rhoi = rho[i]
+            pti = pterm[i]
+            gix = grad_rho_x[i]
+            giy = grad_rho_y[i]
+            ddiff = 0.0
+            apx = 0.0
+            apy = 0.0
+            lx = 0.0
+            ly = 0.0
+            for q in range(m):
+                dx = xi - bx[q]  # the minimum image: the buffer holds the nearest images
+                dy = yi - by[q]
+                f = wendland_c2_f(np.sqrt(dx * dx + dy * dy), inv_h, alpha)
+                mj = bmass[q]
                 # rho^H_j - rho^H_i = rho0 g . (x_j - x_i) / c0^2, x_j - x_i = -(dx, dy)
                 hydro = -(hydro_coef_x * dx + hydro_coef_y * dy)
-                wall_pair = kind[j] == WALL
-                ddiff += (not wall_pair or diffuse_with_walls) * density_diffusion_pair(
-                    rho[j] - rhoi, hydro, gix + grad_rho_x[j], giy + grad_rho_y[j],
-                    vol[j], f, dx, dy,
-                )
-                px_, py_ = pressure_pair(mj, pti, pterm[j], f, dx, dy)
+                ddiff += density_diffusion_pair(brho[q] - rhoi, hydro, gix + bgx[q], giy + bgy[q], bvol[q], f, dx, dy)
+                px_, py_ = pressure_pair(mj, pti, bpt[q], f, dx, dy)
                 apx += px_
                 apy += py_
-                lxp, lyp = morris_laplacian_pair(mj, rhoi, rho[j], u_visc[j] - uvi, v_visc[j] - vvi, f)
+                lxp, lyp = morris_laplacian_pair(mj, rhoi, brho[q], bu[q] - uvi, bv[q] - vvi, f)
                 lx += lxp
                 ly += lyp
-        diffusion_rate[i] = delta_h_c0 * ddiff
-        ax[i] = apx + nu * (lx + visc_corr_x[i]) + accel_x
-        ay[i] = apy + nu * (ly + visc_corr_y[i]) + accel_y
+            diffusion_rate[i] = delta_h_c0 * ddiff
+            ax[i] = apx + nu * (lx + visc_corr_x[i]) + accel_x
+            ay[i] = apy + nu * (ly + visc_corr_y[i]) + accel_y
 
 
 @njit(cache=True, parallel=True, fastmath=True)
-def continuity_pass(x, y, u, v, mass, cell, cell_start, ncx, ncy, period_x, period_y, inv_h, alpha,
-                    diffusion_rate, density_rate):
+def continuity_pass(x, y, u, v, mass, cell_start, occupied, n_occupied, candidates, ncx, ncy, period_x, period_y,
+                    inv_h, alpha, diffusion_rate, density_rate):
     """Pass 3: Drho_i/Dt = sum_j m_j (u_i - u_j) . grad_i W_ij + D_i (gather form).
 
     ``diffusion_rate`` (D_i from pass 2) may be the same array as ``density_rate``: each i reads
-    and writes only its own entry.
+    and writes only its own entry. Runs over the occupied cells with the per-thread
+    ``candidates`` buffer (neighbours.py).
     """
-    n = x.shape[0]
-    px_on, py_on, inv_px, inv_py = periodic_factors(period_x, period_y)
-    for i in prange(n):
-        xi = x[i]
-        yi = y[i]
-        ui = u[i]
-        vi = v[i]
-        dcont = 0.0
-        ranges = stencil_ranges(cell_start, cell[i], ncx, ncy, px_on, py_on)
+    px_on, py_on, _, _ = periodic_factors(period_x, period_y)
+    for k in prange(n_occupied):
+        c = occupied[k]
+        t = get_thread_id()
+        bx = candidates[t, 0]
+        by = candidates[t, 1]
+        bu = candidates[t, 2]
+        bv = candidates[t, 3]
+        bmass = candidates[t, 4]
+        ranges = stencil_ranges(cell_start, c, ncx, ncy, px_on, py_on)
+        m = 0
         for s in range(N_RANGES):
-            for j in range(np.uint64(ranges[2 * s]), np.uint64(ranges[2 * s + 1])):
-                dx = minimum_image(xi - x[j], period_x, inv_px)
-                dy = minimum_image(yi - y[j], period_y, inv_py)
+            shx, shy = range_image_shift(c, s, ncx, ncy, period_x, period_y)
+            for j in range(ranges[2 * s], ranges[2 * s + 1]):
+                bx[m] = x[j] + shx
+                by[m] = y[j] + shy
+                bu[m] = u[j]
+                bv[m] = v[j]
+                bmass[m] = mass[j]
+                m += 1
+        for i in range(cell_start[c], cell_start[c + 1]):
+            xi = x[i]
+            yi = y[i]
+            ui = u[i]
+            vi = v[i]
+            dcont = 0.0
+            for q in range(m):
+                dx = xi - bx[q]  # the minimum image: the buffer holds the nearest images
+                dy = yi - by[q]
                 f = wendland_c2_f(np.sqrt(dx * dx + dy * dy), inv_h, alpha)
-                dcont += continuity_pair(mass[j], ui - u[j], vi - v[j], f, dx, dy)
-        density_rate[i] = dcont + diffusion_rate[i]
+                dcont += continuity_pair(bmass[q], ui - bu[q], vi - bv[q], f, dx, dy)
+            density_rate[i] = dcont + diffusion_rate[i]

@@ -31,10 +31,10 @@ Morris Laplacian exactly when G is renormalised.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import get_thread_id, njit, prange
 
 from ..kernels import wendland_c2, wendland_c2_f
-from ..neighbours import N_RANGES, minimum_image, periodic_factors, stencil_ranges
+from ..neighbours import N_RANGES, periodic_factors, range_image_shift, stencil_ranges
 
 DET_MIN = 1.0e-2  # full support gives det M = 1; a particle with a quarter of its support ~ 0.06
 LAMBDA_SURFACE = 0.75  # smallest eigenvalue of M below which a fluid particle is on the free surface
@@ -53,7 +53,8 @@ def invert_renormalisation(mxx, mxy, myy):
 
 @njit(cache=True, parallel=True, fastmath=True)
 def renormalisation_pass(
-    x, y, u_visc, v_visc, rho, vol, cell, cell_start, ncx, ncy, period_x, period_y,
+    x, y, u_visc, v_visc, rho, vol, cell_start, occupied, n_occupied, candidates,
+    ncx, ncy, period_x, period_y,
     inv_h, alpha, c_corr, renormalise_density, shift_coef, inv_w_dx, kind, surface, surface_next,
     grad_rho_x, grad_rho_y, visc_corr_x, visc_corr_y, shift_x, shift_y,
 ):
@@ -64,37 +65,59 @@ def renormalisation_pass(
     shifting displacement of fluid particles (``shift_coef`` = C_shift Ma (2h)^2; 0 disables it;
     ``inv_w_dx`` = 1/W(dx)). ``surface`` holds the free-surface flags of the previous step (read),
     ``surface_next`` receives this step's (written): two buffers, so no thread reads what another
-    writes.
+    writes. Runs over the ``n_occupied`` cells in ``occupied``, with the per-thread candidate
+    buffer ``candidates`` (neighbours.py).
     """
-    n = x.shape[0]
-    px_on, py_on, inv_px, inv_py = periodic_factors(period_x, period_y)
-    for i in prange(n):
-        xi = x[i]
-        yi = y[i]
-        ui = u_visc[i]
-        vi = v_visc[i]
-        rhoi = rho[i]
-        mxx = 0.0
-        mxy = 0.0
-        myy = 0.0
-        drx = 0.0
-        dry = 0.0
-        gxx = 0.0
-        gxy = 0.0
-        gyx = 0.0
-        gyy = 0.0
-        sx = 0.0
-        sy = 0.0
-        cx = 0.0
-        cy = 0.0
-        near = 0
-        ranges = stencil_ranges(cell_start, cell[i], ncx, ncy, px_on, py_on)
+    px_on, py_on, _, _ = periodic_factors(period_x, period_y)
+    support = 2.0 / inv_h
+    for k in prange(n_occupied):
+        c = occupied[k]
+        t = get_thread_id()
+        bx = candidates[t, 0]
+        by = candidates[t, 1]
+        bu = candidates[t, 2]
+        bv = candidates[t, 3]
+        brho = candidates[t, 4]
+        bvol = candidates[t, 5]
+        bsurf = candidates[t, 6]  # the surface flags of the previous step, as 0.0 / 1.0
+        ranges = stencil_ranges(cell_start, c, ncx, ncy, px_on, py_on)
+        m = 0
         for s in range(N_RANGES):
-            for j in range(np.uint64(ranges[2 * s]), np.uint64(ranges[2 * s + 1])):
-                dx = minimum_image(xi - x[j], period_x, inv_px)
-                dy = minimum_image(yi - y[j], period_y, inv_py)
+            shx, shy = range_image_shift(c, s, ncx, ncy, period_x, period_y)
+            for j in range(ranges[2 * s], ranges[2 * s + 1]):
+                bx[m] = x[j] + shx
+                by[m] = y[j] + shy
+                bu[m] = u_visc[j]
+                bv[m] = v_visc[j]
+                brho[m] = rho[j]
+                bvol[m] = vol[j]
+                bsurf[m] = surface[j]
+                m += 1
+        for i in range(cell_start[c], cell_start[c + 1]):
+            xi = x[i]
+            yi = y[i]
+            ui = u_visc[i]
+            vi = v_visc[i]
+            rhoi = rho[i]
+            mxx = 0.0
+            mxy = 0.0
+            myy = 0.0
+            drx = 0.0
+            dry = 0.0
+            gxx = 0.0
+            gxy = 0.0
+            gyx = 0.0
+            gyy = 0.0
+            sx = 0.0
+            sy = 0.0
+            cx = 0.0
+            cy = 0.0
+            near = 0.0  # > 0: a surface particle within the support
+            for q in range(m):
+                dx = xi - bx[q]  # the minimum image: the buffer holds the nearest images
+                dy = yi - by[q]
                 rr = np.sqrt(dx * dx + dy * dy)
-                fv = wendland_c2_f(rr, inv_h, alpha) * vol[j]
+                fv = wendland_c2_f(rr, inv_h, alpha) * bvol[q]
                 wr = wendland_c2(rr, inv_h, alpha) * inv_w_dx
                 wr2 = wr * wr
                 tensile = SHIFT_R * wr2 * wr2
@@ -103,11 +126,11 @@ def renormalisation_pass(
                 mxx -= gwx * dx
                 mxy -= gwx * dy
                 myy -= gwy * dy
-                drho = rho[j] - rhoi
+                drho = brho[q] - rhoi
                 drx += drho * gwx
                 dry += drho * gwy
-                du = u_visc[j] - ui
-                dv = v_visc[j] - vi
+                du = bu[q] - ui
+                dv = bv[q] - vi
                 gxx += du * gwx
                 gxy += du * gwy
                 gyx += dv * gwx
@@ -116,36 +139,47 @@ def renormalisation_pass(
                 sy += gwy
                 cx += tensile * gwx
                 cy += tensile * gwy
-                near |= surface[j] * (rr < 2.0 / inv_h)
-        lxx, lxy, lyy = invert_renormalisation(mxx, mxy, myy)
-        if renormalise_density:
-            grad_rho_x[i] = lxx * drx + lxy * dry
-            grad_rho_y[i] = lxy * drx + lyy * dry
-        else:
-            grad_rho_x[i] = 0.0
-            grad_rho_y[i] = 0.0
-        # G^L = G_raw L^T (L symmetric), then the correction -c 2 G^L . S
-        glxx = gxx * lxx + gxy * lxy
-        glxy = gxx * lxy + gxy * lyy
-        glyx = gyx * lxx + gyy * lxy
-        glyy = gyx * lxy + gyy * lyy
-        visc_corr_x[i] = -2.0 * c_corr * (glxx * sx + glxy * sy)
-        visc_corr_y[i] = -2.0 * c_corr * (glyx * sx + glyy * sy)
-        # smallest eigenvalue of the symmetric M: full support when >= LAMBDA_FULL_SUPPORT
-        half_tr = 0.5 * (mxx + myy)
-        lam = half_tr - np.sqrt(max(0.0, 0.25 * (mxx - myy) ** 2 + mxy * mxy))
-        is_surface = kind[i] == 0 and lam < LAMBDA_SURFACE
-        surface_next[i] = 1 if is_surface else 0
-        dsx = -shift_coef * (sx + cx)
-        dsy = -shift_coef * (sy + cy)
-        if is_surface or near:
-            s2 = sx * sx + sy * sy
-            if s2 > 0.0:
-                proj = (dsx * sx + dsy * sy) / s2
-                dsx -= proj * sx
-                dsy -= proj * sy
-        if kind[i] != 0:
-            dsx = 0.0
-            dsy = 0.0
-        shift_x[i] = dsx
-        shift_y[i] = dsy
+                near += bsurf[q] * (rr < support)
+            finish_renormalisation(i, mxx, mxy, myy, drx, dry, gxx, gxy, gyx, gyy, sx, sy, cx, cy, near > 0.0,
+                                   c_corr, renormalise_density, shift_coef, kind, surface_next,
+                                   grad_rho_x, grad_rho_y, visc_corr_x, visc_corr_y, shift_x, shift_y)
+
+
+@njit(cache=True, inline="always")
+def finish_renormalisation(i, mxx, mxy, myy, drx, dry, gxx, gxy, gyx, gyy, sx, sy, cx, cy, near,
+                           c_corr, renormalise_density, shift_coef, kind, surface_next,
+                           grad_rho_x, grad_rho_y, visc_corr_x, visc_corr_y, shift_x, shift_y):
+    """Pass 1's per-particle results from its sums: L_i, the renormalised gradients, the viscous
+    correction, the free-surface flag and the shifting displacement."""
+    lxx, lxy, lyy = invert_renormalisation(mxx, mxy, myy)
+    if renormalise_density:
+        grad_rho_x[i] = lxx * drx + lxy * dry
+        grad_rho_y[i] = lxy * drx + lyy * dry
+    else:
+        grad_rho_x[i] = 0.0
+        grad_rho_y[i] = 0.0
+    # G^L = G_raw L^T (L symmetric), then the correction -c 2 G^L . S
+    glxx = gxx * lxx + gxy * lxy
+    glxy = gxx * lxy + gxy * lyy
+    glyx = gyx * lxx + gyy * lxy
+    glyy = gyx * lxy + gyy * lyy
+    visc_corr_x[i] = -2.0 * c_corr * (glxx * sx + glxy * sy)
+    visc_corr_y[i] = -2.0 * c_corr * (glyx * sx + glyy * sy)
+    # smallest eigenvalue of the symmetric M: full support when >= LAMBDA_FULL_SUPPORT
+    half_tr = 0.5 * (mxx + myy)
+    lam = half_tr - np.sqrt(max(0.0, 0.25 * (mxx - myy) ** 2 + mxy * mxy))
+    is_surface = kind[i] == 0 and lam < LAMBDA_SURFACE
+    surface_next[i] = 1 if is_surface else 0
+    dsx = -shift_coef * (sx + cx)
+    dsy = -shift_coef * (sy + cy)
+    if is_surface or near:
+        s2 = sx * sx + sy * sy
+        if s2 > 0.0:
+            proj = (dsx * sx + dsy * sy) / s2
+            dsx -= proj * sx
+            dsy -= proj * sy
+    if kind[i] != 0:
+        dsx = 0.0
+        dsy = 0.0
+    shift_x[i] = dsx
+    shift_y[i] = dsy
