@@ -400,3 +400,23 @@ def test_sweep_runs_through_an_existing_scheduler_address(tmp_path):
         assert len(cluster.scheduler_info["workers"]) == 1  # the user's cluster is left running
     finally:
         cluster.close()
+
+
+def test_sigterm_stops_a_sweep_with_the_interrupted_exit_code(tmp_path):
+    import subprocess
+    import sys
+
+    extra = TINY_SET.replace('"time.end" = 0.3', '"time.end" = 20.0') + '"output.checkpoint_every" = 1.0\n'
+    path = sweep_file(tmp_path, '"fluid.reynolds" = [10.0]', extra, name="term")
+    out = tmp_path / "sweep"
+    proc = subprocess.Popen([sys.executable, "-m", "sphdfib", "sweep", str(path), "--out", str(out), "--workers", "1",
+                             "--threads-per-worker", "1"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    ckpts = out / "runs" / "reynolds10" / "checkpoints"
+    deadline = time.time() + 120
+    while time.time() < deadline and not (ckpts.is_dir() and any(ckpts.glob("*.h5"))):
+        time.sleep(0.1)
+    assert proc.poll() is None, "the point finished before it could be interrupted"
+    proc.send_signal(signal.SIGTERM)
+    output, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 4, output
+    assert "sweep interrupted" in output and "Traceback" not in output

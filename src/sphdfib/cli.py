@@ -258,13 +258,25 @@ def sweep(
         extra = f": {res['error']}" if res.get("error") else ""
         out.print(f"  [{colour}]{res.get('status')}[/] ({res.get('action', '')}) {point.name}{extra}", highlight=False)
 
+    import signal
+
+    def _terminate(signum, frame):  # SIGTERM stops a sweep as Ctrl-C does
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         status = run_sweep(sw, root, scheduler=scheduler, workers=workers, threads_per_worker=threads,
                            data_dir=data_dir, on_result=show, only=points, costs=costs)
+    except KeyboardInterrupt:
+        _fail(f"sweep interrupted; finished points are kept, and the points that were running resume from "
+              f"their last checkpoint when the same command is run again (see {root / 'status.json'})",
+              EXIT_INTERRUPTED)
     except SweepError as exc:
         _fail(str(exc))
     except OSError as exc:
         _fail(f"{root}: cannot write the sweep directory ({exc.strerror or exc})", EXIT_WRITE_FAILED)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     status = {k: v for k, v in status.items() if k in chosen}
     bad = {k: v for k, v in status.items() if v.get("status") != "finished"}
     out.print(f"{len(status) - len(bad)}/{len(status)} points finished; results in {root / 'sweep.nc'}")
