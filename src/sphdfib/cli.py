@@ -210,7 +210,7 @@ def sweep(
 ):
     """Run a parameter sweep: one run directory per point, on dask.distributed; resumable.
 
-    The points still to run are handed to the workers longest (by the estimate) first."""
+    The points still to run are submitted longest (by the estimate) first."""
     import os
 
     _setup_logging(verbose)

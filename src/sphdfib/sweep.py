@@ -497,8 +497,9 @@ def run_sweep(sweep: Sweep, out: str | Path, *, scheduler: str | None = None, wo
 
     ``only``: names of the points to run (the others are neither run nor touched, and keep the
     status an earlier call recorded). ``costs``: estimated seconds per point name; the points are
-    then handed to the workers longest first, so that a long point does not start last and leave
-    the other workers idle while it runs.
+    then submitted longest first with matching dask priorities, so that a long point tends not to
+    start last and leave the other workers idle while it runs (the scheduler treats priorities as
+    a preference, not a strict order).
 
     With ``scheduler``, the workers must see ``out`` at the same absolute path (a shared file
     system), and should run one task each (``dask worker --nthreads 1``): every point is a
