@@ -52,6 +52,8 @@ def main() -> None:
     args = ap.parse_args()
     base = apply_overrides(read_toml(CASE), args.overrides)
     bare = {k: v for k, v in base.items() if k not in ("bodies", "probes")}
+    # the snapshots at phases need the harmonic body, which the bare tank has not
+    bare["output"] = {k: v for k, v in base.get("output", {}).items() if k not in ("particles_at_phases", "phases_after")}
     variants = {
         "no body": bare,
         "body, forced": apply_overrides(base, ["numerics.body_viscous_velocity=forced"]),

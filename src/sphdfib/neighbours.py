@@ -16,9 +16,11 @@ The pair passes run over the occupied cells, one cell per task: the candidates o
 stencil (its five ranges) are first copied into a per-thread buffer, one contiguous array per
 field, and every particle of the cell then runs one long loop over that buffer. A stencil row
 holds about 11 candidates, so a loop per row ran 2 vector iterations and a scalar remainder; one
-loop of about 57 candidates per particle made pass 1 1.49x, pass 2 1.34x and pass 3 1.23x faster
-(benchmarks/README.md). Each particle still sums its candidates in the same order, whatever the
-thread count.
+loop of about 57 candidates per particle made the step 1.3x (h/dx = 1.5) to 1.6x (h/dx = 2)
+faster (benchmarks/README.md). The candidates are shifted to their periodic images as they are
+copied (range_image_shift), because a minimum-image floor per pair kept the long loop from
+vectorising. Each particle still sums its candidates in the same order, whatever the thread
+count.
 
 Periodic directions use the minimum-image convention inside the pair loop; where a stencil row
 wraps round a periodic x edge it is split into its two contiguous pieces. A periodic direction
