@@ -33,6 +33,7 @@ import numpy as np
 
 from sphdfib import load_case, open_run, run
 from sphdfib.post.report import post_process
+from sphdfib.simulation import SimulationDiverged
 from sphdfib.sweep import run_status
 
 HERE = Path(__file__).resolve().parent
@@ -73,12 +74,16 @@ def main() -> None:
         case = load_case(ROOT / "cases" / f"{name}.toml")
         out = args.out / name
         status = run_status(out)
-        if status != "finished":
+        if status not in ("finished", "diverged"):  # a diverged run keeps its diagnosis: remove runs/<case> to retry
             print(f"{name}: running ({case.n_steps} steps)")
-            run(case, out, resume=status is not None, progress=False)
+            try:
+                run(case, out, resume=status is not None, progress=False)
+            except SimulationDiverged as exc:
+                print(f"{name}: the run went unstable ({exc.diagnosis}); comparing what it wrote")
         summary = post_process(out, data_dir=data_dir)
         prov = open_run(out).provenance
-        entry = {"particles": prov["particles"], "steps": prov["steps"], "wall_seconds": prov["wall_seconds"],
+        entry = {"status": prov["status"], "error": prov.get("error"), "t_end": prov.get("t"),
+                 "particles": prov["particles"], "steps": prov["steps"], "wall_seconds": prov["wall_seconds"],
                  "threads": prov["threads"], "validation": summary["validation"], "passed": summary["passed"],
                  "details": {k: v for k, v in summary["details"].items() if k in ("standing_wave", "hydrostatic")}}
         if name == "dam_break":
@@ -132,6 +137,10 @@ def _markdown(results: dict) -> str:
         for k, m in r["validation"].items():
             lines.append(f"| {name} | {r['particles']} | {r['steps']} | {r['wall_seconds']:.0f} | {k} | "
                          f"{m['value']:.4g} | {m['tolerance']:g} | {'yes' if m['pass'] else 'NO'} |")
+    for name, r in results.items():
+        if r.get("status") not in (None, "finished"):
+            lines += ["", f"**{name} did not finish** ({r['status']} at t = {r.get('t_end', float('nan')):.4g}): "
+                      f"{r.get('error')}. The metrics above use what it wrote up to then."]
     sw = results.get("standing_wave", {}).get("details", {}).get("standing_wave")
     if sw:
         lines += ["", f"Standing wave: T = {sw['period']:.5g} against T_linear = {sw['period_linear']:.5g}; "
