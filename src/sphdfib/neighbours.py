@@ -22,8 +22,9 @@ copied (range_image_shift), because a minimum-image floor per pair kept the long
 vectorising. Each particle still sums its candidates in the same order, whatever the thread
 count.
 
-Periodic directions use the minimum-image convention inside the pair loop; where a stencil row
-wraps round a periodic x edge it is split into its two contiguous pieces. A periodic direction
+Where a stencil row wraps round a periodic x edge it is split into its two contiguous pieces;
+the buffered passes shift each piece by its period as they copy it, and the wall pass, which
+loops over the ranges directly, uses the minimum-image convention per pair. A periodic direction
 needs at least 2 STENCIL_REACH + 1 cells, so no cell is visited twice.
 """
 

@@ -522,7 +522,7 @@ def run_sweep(sweep: Sweep, out: str | Path, *, scheduler: str | None = None, wo
     except ValueError:
         old = {}
     status = {k: v for k, v in old.items() if k in names}  # points of an earlier, different sweep: dropped
-    workers, threads = plan_workers(len(sweep.points), workers, threads_per_worker)
+    workers, threads = plan_workers(len(selected), workers, threads_per_worker)
     todo = []
     for p in selected:
         state, why = point_state(p.run_dir(root), p.case)

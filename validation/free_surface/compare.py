@@ -123,12 +123,11 @@ def reference_spread(data_dir: Path) -> dict | None:
     from sphdfib.post.freesurface import load_front_reference
 
     refs = load_front_reference(data_dir)
-    if not {"koshizuka_oka_1996", "koshizuka_oka_1996_mps"} <= set(refs):
+    if "koshizuka_oka_1996_mps" not in refs:
         return None
-    (te, ze), (tm, zm) = refs["koshizuka_oka_1996"], refs["koshizuka_oka_1996_mps"]
-    use = (te > 0) & (te <= 3.0) & (te <= tm.max())
-    err = np.interp(te[use], tm, zm) / ze[use] - 1.0
-    return {"points": int(use.sum()), "max_abs_error": float(np.abs(err).max()), "mean_error": float(err.mean())}
+    mps = _front_table(*refs["koshizuka_oka_1996_mps"], data_dir).get("koshizuka_oka_1996")
+    return None if mps is None else {"points": len(mps["T"]), "max_abs_error": mps["max_abs_error"],
+                                     "mean_error": mps["mean_error"]}
 
 
 def _markdown(results: dict) -> str:

@@ -140,46 +140,35 @@ def renormalisation_pass(
                 cx += tensile * gwx
                 cy += tensile * gwy
                 near += bsurf[q] * (rr < support)
-            finish_renormalisation(i, mxx, mxy, myy, drx, dry, gxx, gxy, gyx, gyy, sx, sy, cx, cy, near > 0.0,
-                                   c_corr, renormalise_density, shift_coef, kind, surface_next,
-                                   grad_rho_x, grad_rho_y, visc_corr_x, visc_corr_y, shift_x, shift_y)
-
-
-@njit(cache=True, inline="always")
-def finish_renormalisation(i, mxx, mxy, myy, drx, dry, gxx, gxy, gyx, gyy, sx, sy, cx, cy, near,
-                           c_corr, renormalise_density, shift_coef, kind, surface_next,
-                           grad_rho_x, grad_rho_y, visc_corr_x, visc_corr_y, shift_x, shift_y):
-    """Pass 1's per-particle results from its sums: L_i, the renormalised gradients, the viscous
-    correction, the free-surface flag and the shifting displacement."""
-    lxx, lxy, lyy = invert_renormalisation(mxx, mxy, myy)
-    if renormalise_density:
-        grad_rho_x[i] = lxx * drx + lxy * dry
-        grad_rho_y[i] = lxy * drx + lyy * dry
-    else:
-        grad_rho_x[i] = 0.0
-        grad_rho_y[i] = 0.0
-    # G^L = G_raw L^T (L symmetric), then the correction -c 2 G^L . S
-    glxx = gxx * lxx + gxy * lxy
-    glxy = gxx * lxy + gxy * lyy
-    glyx = gyx * lxx + gyy * lxy
-    glyy = gyx * lxy + gyy * lyy
-    visc_corr_x[i] = -2.0 * c_corr * (glxx * sx + glxy * sy)
-    visc_corr_y[i] = -2.0 * c_corr * (glyx * sx + glyy * sy)
-    # smallest eigenvalue of the symmetric M: full support when >= LAMBDA_FULL_SUPPORT
-    half_tr = 0.5 * (mxx + myy)
-    lam = half_tr - np.sqrt(max(0.0, 0.25 * (mxx - myy) ** 2 + mxy * mxy))
-    is_surface = kind[i] == 0 and lam < LAMBDA_SURFACE
-    surface_next[i] = 1 if is_surface else 0
-    dsx = -shift_coef * (sx + cx)
-    dsy = -shift_coef * (sy + cy)
-    if is_surface or near:
-        s2 = sx * sx + sy * sy
-        if s2 > 0.0:
-            proj = (dsx * sx + dsy * sy) / s2
-            dsx -= proj * sx
-            dsy -= proj * sy
-    if kind[i] != 0:
-        dsx = 0.0
-        dsy = 0.0
-    shift_x[i] = dsx
-    shift_y[i] = dsy
+            lxx, lxy, lyy = invert_renormalisation(mxx, mxy, myy)
+            if renormalise_density:
+                grad_rho_x[i] = lxx * drx + lxy * dry
+                grad_rho_y[i] = lxy * drx + lyy * dry
+            else:
+                grad_rho_x[i] = 0.0
+                grad_rho_y[i] = 0.0
+            # G^L = G_raw L^T (L symmetric), then the correction -c 2 G^L . S
+            glxx = gxx * lxx + gxy * lxy
+            glxy = gxx * lxy + gxy * lyy
+            glyx = gyx * lxx + gyy * lxy
+            glyy = gyx * lxy + gyy * lyy
+            visc_corr_x[i] = -2.0 * c_corr * (glxx * sx + glxy * sy)
+            visc_corr_y[i] = -2.0 * c_corr * (glyx * sx + glyy * sy)
+            # smallest eigenvalue of the symmetric M: full support when >= LAMBDA_FULL_SUPPORT
+            half_tr = 0.5 * (mxx + myy)
+            lam = half_tr - np.sqrt(max(0.0, 0.25 * (mxx - myy) ** 2 + mxy * mxy))
+            is_surface = kind[i] == 0 and lam < LAMBDA_SURFACE
+            surface_next[i] = 1 if is_surface else 0
+            dsx = -shift_coef * (sx + cx)
+            dsy = -shift_coef * (sy + cy)
+            if is_surface or near > 0.0:
+                s2 = sx * sx + sy * sy
+                if s2 > 0.0:
+                    proj = (dsx * sx + dsy * sy) / s2
+                    dsx -= proj * sx
+                    dsy -= proj * sy
+            if kind[i] != 0:
+                dsx = 0.0
+                dsy = 0.0
+            shift_x[i] = dsx
+            shift_y[i] = dsy
