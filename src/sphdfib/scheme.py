@@ -72,7 +72,9 @@ class DeltaSPHScheme:
         k = 1.0 / case.c0**2 if diffusion == "fourtakas" else 0.0
         self.hydro_coef = (k * g[0], k * g[1])
         self.accel = case.uniform_acceleration
-        self.adami_walls = n.wall_model == "adami"
+        # without walls the wall pass would only copy u into u_visc: skipping it also spares its
+        # compilation (2 s of a cold start) in doubly periodic cases
+        self.adami_walls = n.wall_model == "adami" and bool(case.walls.present())
         self.extrapolate_bodies = n.body_viscous_velocity == "extrapolated" and bool(self.bodies)
         self.smoothed_eta = n.body_eta == "smoothed" and bool(self.bodies)
         # delta+-SPH shifting: C_shift Ma (2h)^2 with Ma = U/c0 of the case (fixed, so the
