@@ -25,6 +25,13 @@ if os.environ.get("CI"):
     settings.load_profile("ci")
 
 
+@pytest.fixture(autouse=True)
+def _private_throughput_cache(tmp_path_factory, monkeypatch):
+    """Runs in tests record their throughput (calibration.py) in a throw-away cache, never the user's,
+    and every test's estimates start from the reference figures."""
+    monkeypatch.setenv("SPHDFIB_CACHE_DIR", str(tmp_path_factory.mktemp("sphdfib-cache")))
+
+
 def pytest_addoption(parser):
     parser.addoption("--data-dir", default=str(ROOT.parent / "shared" / "data"),
                      help="folder with the reference data (ghia_1982/, dutsch_1998/)")

@@ -420,3 +420,18 @@ def test_sigterm_stops_a_sweep_with_the_interrupted_exit_code(tmp_path):
     output, _ = proc.communicate(timeout=60)
     assert proc.returncode == 4, output
     assert "sweep interrupted" in output and "Traceback" not in output
+
+
+def test_dry_run_lists_the_points_and_says_what_its_estimate_rests_on(tmp_path):
+    from sphdfib.calibration import record_run
+
+    path = sweep_file(tmp_path, '"fluid.reynolds" = [20.0, 30.0]')
+    out = tmp_path / "out"
+    res = runner.invoke(app, ["sweep", str(path), "--out", str(out), "--dry-run"], env={"COLUMNS": "250"})
+    assert res.exit_code == 0, res.output
+    assert "reynolds20" in res.output and "reynolds30" in res.output
+    assert "the reference machine's benchmark" in res.output
+    assert not out.exists() or not any(out.rglob("timeseries.csv"))  # nothing ran
+    record_run(h_over_dx=1.5, particles=50_000, threads=1, wall_seconds=60.0, particle_steps_per_second=1e6)
+    res = runner.invoke(app, ["sweep", str(path), "--out", str(out), "--dry-run"], env={"COLUMNS": "250"})
+    assert res.exit_code == 0 and "measured on this machine (1 run" in res.output

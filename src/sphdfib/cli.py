@@ -10,6 +10,7 @@ stays readable), 1 anything unexpected.
 from __future__ import annotations
 
 import logging
+import os
 import sys
 from pathlib import Path
 from typing import Annotated, Optional
@@ -18,6 +19,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from .calibration import measured_rate
 from .case import Case, CaseError, load_case
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
@@ -71,11 +73,18 @@ def estimate(case: Case) -> dict[str, float]:
         ps = build_particles(case)
     except (CaseError, ValueError) as exc:
         _fail(str(exc))
-    rate = REFERENCE_THROUGHPUT[min(REFERENCE_THROUGHPUT, key=lambda k: abs(k - case.numerics.h_over_dx))]
-    rate *= (2.0 / case.numerics.h_over_dx) ** 2 if case.numerics.h_over_dx > 2.0 else 1.0
+    hdx = case.numerics.h_over_dx
+    measured = measured_rate(hdx, os.cpu_count() or 1)
+    if measured is not None:
+        rate, n_runs = measured
+        source = f"measured on this machine ({n_runs} run{'s' if n_runs != 1 else ''} at h/dx = {hdx:g})"
+    else:
+        rate = REFERENCE_THROUGHPUT[min(REFERENCE_THROUGHPUT, key=lambda k: abs(k - hdx))]
+        rate *= (2.0 / hdx) ** 2 if hdx > 2.0 else 1.0
+        source = "the reference machine's benchmark (no run of this h/dx recorded on this machine)"
     return {"fluid": ps.count(0), "wall": ps.count(1), "body": ps.count(2), "total": ps.n,
             "memory_mb": ps.nbytes() / 2**20, "particle_steps": ps.n * case.n_steps,
-            "seconds": ps.n * case.n_steps / rate}
+            "seconds": ps.n * case.n_steps / rate, "rate": rate, "rate_source": source}
 
 
 @app.command()
@@ -94,7 +103,8 @@ def check(case_file: Annotated[Path, typer.Argument(help="case file (TOML)")], s
         ("time step dt", f"{case.dt:.6g}" + (" (adaptive start)" if case.numerics.adaptive_time_step else "")),
         ("steps to t_end", f"{case.n_steps} (t_end = {case.time.end:g})"),
         ("memory (particle arrays)", f"{est['memory_mb']:.1f} MiB"),
-        ("estimated run time", f"{est['seconds'] / 60:.1f} min at ~{est['particle_steps'] / max(est['seconds'], 1e-9):.2g} particle-steps/s"),
+        ("estimated run time", f"{est['seconds'] / 60:.1f} min at ~{est['rate']:.2g} particle-steps/s, "
+                               f"{est['rate_source']}"),
     ]
     for k, v in rows:
         t.add_row(k, v)
@@ -157,7 +167,6 @@ def run(
 
 
 def _post(run_dir: Path, data_dir: Path | None) -> None:
-    import os
 
     from .post.report import post_process
 
@@ -211,7 +220,6 @@ def sweep(
     """Run a parameter sweep: one run directory per point, on dask.distributed; resumable.
 
     The points still to run are submitted longest (by the estimate) first."""
-    import os
 
     _setup_logging(verbose)
     from .sweep import SweepError, load_sweep, plan_workers, point_state, run_sweep, select_points
@@ -236,10 +244,12 @@ def sweep(
     table.add_column("state")
     total = 0.0
     costs = {}
+    estimate_source = {}
     for p in sw.points:
         state, _ = point_state(p.run_dir(root), p.case)
         e = estimate(p.case)  # exits 2 with the message if a point cannot be built
         costs[p.name] = e["seconds"]
+        estimate_source[p.name] = e["rate_source"]
         if p.name not in chosen:
             state = f"not selected ({state})"
         elif state in ("new", "resume"):
@@ -248,8 +258,9 @@ def sweep(
                       _duration(e["seconds"]), state)
     out.print(table)
     # the reference throughput is that of all the cores; the workers share them
+    sources = {estimate_source[p.name] for p in sw.points if p.name in chosen}
     out.print(f"estimated time for the points still to run: {_duration(total)} on this machine's cores "
-              f"({workers} workers x {threads} numba threads)")
+              f"({workers} workers x {threads} numba threads), from {'; '.join(sorted(sources))}")
     if dry_run:
         return
 

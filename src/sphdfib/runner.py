@@ -71,6 +71,16 @@ class _Progress:
             self.bar.stop()
 
 
+def _record_throughput(case: Case, sim) -> None:
+    """This machine's measured rate, for later run-time estimates (calibration.py)."""
+    import numba
+
+    from .calibration import record_run
+
+    record_run(h_over_dx=case.numerics.h_over_dx, particles=sim.ps.n, threads=int(numba.get_num_threads()),
+               wall_seconds=sim.wall_seconds, particle_steps_per_second=sim.particle_steps_per_second())
+
+
 def run_case(case: Case, out: str | Path, *, resume: bool = False, overwrite: bool = False,
              progress: bool | None = None) -> RunResult:
     """Run ``case`` into the run directory ``out``.
@@ -108,6 +118,7 @@ def run_case(case: Case, out: str | Path, *, resume: bool = False, overwrite: bo
         raise
     else:
         rd.finish(sim, status)
+        _record_throughput(case, sim)
     finally:
         prog.close()
         for sig, handler in previous.items():
