@@ -1,0 +1,92 @@
+"""Cold-start cost: seconds from an empty numba cache to the first step, per compiled function.
+
+Each case runs twice in fresh processes that share a new, empty NUMBA_CACHE_DIR: the first
+compiles everything the first step needs (a cold start, as after an install), the second loads it
+from the cache (every later run). Import, case building and the first step are timed apart, and
+numba's compile events (``numba.core.event``, "numba:compile") give the seconds spent compiling each
+function, exclusive of the functions it compiles in turn. Usage:
+
+    python benchmarks/compile_profile.py                       # Taylor-Green and the quick start
+    python benchmarks/compile_profile.py --case cases/dutsch_kc5_re100.toml --top 25
+
+Compilation is single-threaded: run it on an otherwise idle machine for wall-clock figures
+(the CPU seconds are printed too, and are much less sensitive to a busy machine).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_CASES = [ROOT / "cases" / "taylor_green.toml", ROOT / "cases" / "quickstart.toml"]
+
+CHILD = r"""
+import collections, json, sys, time
+t0, c0 = time.perf_counter(), time.process_time()
+from numba.core import event
+exclusive = collections.defaultdict(float)
+stack = []
+
+class Timer(event.Listener):
+    def on_start(self, ev):
+        stack.append((ev.data["dispatcher"].py_func.__qualname__, time.perf_counter()))
+
+    def on_end(self, ev):
+        name, start = stack.pop()
+        dt = time.perf_counter() - start
+        exclusive[name] += dt
+        if stack:  # time inside a nested compile belongs to the nested function
+            exclusive[stack[-1][0]] -= dt
+
+event.register("numba:compile", Timer())
+from sphdfib import load_case
+from sphdfib.simulation import Simulation
+t1, c1 = time.perf_counter(), time.process_time()
+case = load_case(sys.argv[1], sys.argv[2:])
+sim = Simulation(case)
+t2, c2 = time.perf_counter(), time.process_time()
+sim.advance()
+t3, c3 = time.perf_counter(), time.process_time()
+print(json.dumps({"import": [t1 - t0, c1 - c0], "build": [t2 - t1, c2 - c1], "first_step": [t3 - t2, c3 - c2],
+                  "particles": sim.ps.n, "functions": dict(exclusive)}))
+"""
+
+
+def profile(case: Path, overrides: list[str], cache_dir: str) -> dict:
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
+    out = subprocess.run([sys.executable, "-c", CHILD, str(case), *overrides], env=env, check=True,
+                         capture_output=True, text=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--case", type=Path, action="append", help="case files (default: Taylor-Green, quick start)")
+    ap.add_argument("--set", action="append", default=["numerics.spacing=0.05"], dest="overrides",
+                    metavar="KEY=VALUE", help="case overrides (default: numerics.spacing=0.05, a small case)")
+    ap.add_argument("--top", type=int, default=12, help="functions to list")
+    args = ap.parse_args()
+    for case in args.case or DEFAULT_CASES:
+        with tempfile.TemporaryDirectory(prefix="sphdfib-numba-") as cache:
+            cold = profile(case, args.overrides, cache)
+            warm = profile(case, args.overrides, cache)
+        print(f"\n{case.name} ({cold['particles']} particles), seconds wall (CPU):")
+        for label, r in (("cold", cold), ("cached", warm)):
+            total = [sum(r[k][i] for k in ("import", "build", "first_step")) for i in (0, 1)]
+            print(f"  {label:7s} import {r['import'][0]:.2f} ({r['import'][1]:.2f})  build {r['build'][0]:.2f} "
+                  f"({r['build'][1]:.2f})  first step {r['first_step'][0]:.2f} ({r['first_step'][1]:.2f})  "
+                  f"total {total[0]:.2f} ({total[1]:.2f})")
+        funcs = sorted(cold["functions"].items(), key=lambda kv: -kv[1])
+        print(f"  compile, exclusive seconds: {sum(cold['functions'].values()):.2f} in {len(funcs)} functions")
+        for name, sec in funcs[: args.top]:
+            print(f"    {sec:6.2f}  {name}")
+
+
+if __name__ == "__main__":
+    main()
