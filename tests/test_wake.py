@@ -67,4 +67,7 @@ def test_towed_case_is_post_processed_with_its_drag_and_blockage(tmp_path):
     assert wake["blockage"] == pytest.approx(1.0 / 8.0)
     assert np.isfinite(wake["cd"]) and wake["cd"] > 0  # the drag opposes the motion
     assert "wake_length" in wake  # NaN this early: no bubble has formed yet
+    # every snapshot of the moving body is measured (t = 0.5 and 1.0; at t = 0 it is at rest)
+    assert wake["wake_length_history"]["t"] == pytest.approx([0.5, 1.0])
+    assert "figures/wake_cylinder.png" in summary["figures"]
     assert "drag_coefficient_error" in summary["validation"]

@@ -30,6 +30,7 @@ __all__ = [
     "plot_streamlines",
     "plot_taylor_green_decay",
     "plot_timeseries",
+    "plot_towed_wake",
 ]
 
 DPI = 150
@@ -386,6 +387,58 @@ def plot_phase_fields(panels: Sequence[dict], path: str | Path, case_name: str, 
     axes[0].set_ylabel("y")
     fig.colorbar(cf, ax=list(axes), label=r"$\omega_z L_{ref} / U_{ref}$", shrink=0.85)
     fig.suptitle(f"{case_name}: vorticity and streamlines around {body}", fontsize=10)
+    return _save(fig, path)
+
+
+def plot_towed_wake(x, y, u, v, path: str | Path, case_name: str, t: float, *, body: str, centre,
+                    radius: float, direction=(1.0, 0.0), wake_length: float | None = None, reference_velocity: float = 1.0,
+                    reference_length: float = 1.0) -> Path:
+    """Body-frame streamlines over vorticity contours around a towed body.
+
+    ``u``, ``v`` (ny, nx) are the body-frame velocity u - U_b on the axes ``x``, ``y`` (NaN outside
+    the fluid); the body is drawn as a grey disc of ``radius`` at ``centre`` and, when given, the
+    rear end of the recirculation bubble, ``wake_length`` diameters behind the body (against its
+    direction of motion ``direction``), is marked.
+    """
+    from matplotlib.patches import Circle
+    from matplotlib.ticker import MaxNLocator
+
+    from .fields import vorticity
+
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    u = np.asarray(u, dtype=float)
+    v = np.asarray(v, dtype=float)
+    omega = vorticity(x, y, u, v) * reference_length / reference_velocity
+    bounds = (x[0], x[-1], y[0], y[-1])
+    pw, ph = _panel_size(bounds, max_width=7.0, max_height=4.5)
+    fig = _figure(pw + 1.8, ph + 1.0)
+    ax = fig.add_subplot(1, 1, 1)
+    finite = omega[np.isfinite(omega)]
+    if finite.size and np.max(np.abs(finite)) > 0:
+        vmax = float(np.percentile(np.abs(finite), 99.0)) or float(np.max(np.abs(finite)))
+        levels = MaxNLocator(20, symmetric=True).tick_values(-vmax, vmax)
+        cf = ax.contourf(x, y, np.clip(omega, -vmax, vmax), levels=levels, cmap="RdBu_r", extend="both")
+        fig.colorbar(cf, ax=ax, label=r"$\omega_z D / U$", shrink=0.85)
+    valid = np.isfinite(u) & np.isfinite(v)
+    if valid.any():
+        um = np.ma.array(np.where(valid, u, 0.0), mask=~valid)
+        vm = np.ma.array(np.where(valid, v, 0.0), mask=~valid)
+        ax.streamplot(x, y, um, vm, color="k", density=1.6, linewidth=0.5, arrowsize=0.6)
+    cx, cy = map(float, centre)
+    ax.add_patch(Circle((cx, cy), radius, facecolor=WALL_GREY, edgecolor="k", lw=0.6, zorder=3))
+    if wake_length is not None and np.isfinite(wake_length):
+        e = np.asarray(direction, dtype=float) / np.hypot(*direction)
+        s_end = radius + 2.0 * radius * wake_length
+        ax.plot([cx - s_end * e[0]], [cy - s_end * e[1]], marker="x", color="C2", ms=8, mew=2, zorder=4,
+                label=f"end of the recirculation, L/D = {wake_length:.3f}")
+        ax.legend(fontsize=8, loc="upper right")
+    ax.set_xlim(bounds[0], bounds[1])
+    ax.set_ylim(bounds[2], bounds[3])
+    ax.set_aspect("equal")
+    ax.set_xlabel("x / D")
+    ax.set_ylabel("y / D")
+    ax.set_title(f"{case_name}: body-frame streamlines around {body}, t = {t:.4g}", fontsize=10)
     return _save(fig, path)
 
 

@@ -662,19 +662,55 @@ def _towed_wake(ctx: _Context, name: str, spec) -> dict:
     except (KeyError, ValueError, IndexError) as exc:
         ctx.notes.append(f"bodies.{name}: no drag coefficient ({type(exc).__name__}: {exc})")
     if spec.shape == "circle" and len(ctx.times):
-        try:
-            t, pts, data = ctx.snapshot(-1)
-            st = body.motion.state(t)
-            out["wake_length"] = recirculation_length(
-                pts, data["velocity"], data["mass"], data["density"], data["kind"], case.h,
-                centre=(st.x, st.y), body_velocity=(st.u, st.v), radius=0.5 * spec.diameter, period=_period(case))
-            out["wake_time"] = t
-        except Exception as exc:
-            ctx.notes.append(f"bodies.{name}: no wake length ({type(exc).__name__}: {exc})")
+        radius = 0.5 * spec.diameter
+        history = []
+        for i in range(len(ctx.times)):  # L/D of every snapshot: shows whether the bubble has settled
+            try:
+                t, pts, data = ctx.snapshot(i) if i == len(ctx.times) - 1 else ctx.run.snapshot(i)
+                st = body.motion.state(float(t))
+                if np.hypot(st.u, st.v) == 0.0:
+                    continue
+                history.append((float(t), recirculation_length(
+                    pts, data["velocity"], data["mass"], data["density"], data["kind"], case.h,
+                    centre=(st.x, st.y), body_velocity=(st.u, st.v), radius=radius, period=_period(case))))
+            except Exception as exc:
+                ctx.notes.append(f"bodies.{name}: no wake length at snapshot {i} ({type(exc).__name__}: {exc})")
+        if history:
+            out["wake_time"], out["wake_length"] = history[-1]
+            out["wake_length_history"] = {"t": [h[0] for h in history], "L_over_D": [h[1] for h in history]}
+            _wake_figure(ctx, name, body, spec, out["wake_length"])
     d = case.domain
     across = d.height if abs(velocity[0]) >= abs(velocity[1]) else d.length
     out["blockage"] = (spec.diameter or 0.0) / across
     return out
+
+
+def _wake_figure(ctx: _Context, name: str, body, spec, wake_length: float) -> None:
+    """Body-frame streamlines and vorticity of the last snapshot, 6 D behind to 2 D ahead."""
+    case = ctx.case
+    t, pts, data = ctx.snapshot(-1)
+    st = body.motion.state(t)
+    ub = np.array([st.u, st.v])
+    e = ub / np.hypot(*ub)
+    d = float(spec.diameter)
+    corners = [(st.x + a * e[0] + b * e[1], st.y + a * e[1] - b * e[0])
+               for a in (-6.0 * d, 2.0 * d) for b in (-2.5 * d, 2.5 * d)]
+    xs, ys = zip(*corners)
+    bounds = (min(xs), max(xs), min(ys), max(ys))
+    try:
+        x, y, vel = interpolate_to_grid(pts, _vel(data), data["mass"], data["density"], case.h, bounds,
+                                        spacing=min(case.dx, d / 20.0), kind=data["kind"], kinds=(0,),
+                                        period=_period(case))
+    except Exception as exc:
+        ctx.notes.append(f"bodies.{name}: no wake figure ({type(exc).__name__}: {exc})")
+        return
+    gx, gy = np.meshgrid(x, y)
+    inside = np.hypot(gx - st.x, gy - st.y) < 0.5 * d
+    u = np.where(inside, np.nan, vel[..., 0] - ub[0])
+    v = np.where(inside, np.nan, vel[..., 1] - ub[1])
+    ctx.figure(f"wake_{name}.png", plots.plot_towed_wake, x, y, u, v, case_name=case.case.name, t=t, body=name,
+               centre=(st.x, st.y), radius=0.5 * d, direction=e, wake_length=wake_length,
+               reference_velocity=float(np.hypot(*ub)), reference_length=d)
 
 
 def _validate_towed_re40(ctx: _Context) -> None:
