@@ -68,14 +68,15 @@ def profile(case: Path, overrides: list[str], cache_dir: str) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--case", type=Path, action="append", help="case files (default: Taylor-Green, quick start)")
-    ap.add_argument("--set", action="append", default=["numerics.spacing=0.05"], dest="overrides",
-                    metavar="KEY=VALUE", help="case overrides (default: numerics.spacing=0.05, a small case)")
+    ap.add_argument("--set", action="append", default=None, dest="overrides", metavar="KEY=VALUE",
+                    help="case overrides (default: numerics.spacing=0.05, a small case)")
     ap.add_argument("--top", type=int, default=12, help="functions to list")
     args = ap.parse_args()
+    overrides = ["numerics.spacing=0.05"] if args.overrides is None else args.overrides
     for case in args.case or DEFAULT_CASES:
         with tempfile.TemporaryDirectory(prefix="sphdfib-numba-") as cache:
-            cold = profile(case, args.overrides, cache)
-            warm = profile(case, args.overrides, cache)
+            cold = profile(case, overrides, cache)
+            warm = profile(case, overrides, cache)
         print(f"\n{case.name} ({cold['particles']} particles), seconds wall (CPU):")
         for label, r in (("cold", cold), ("cached", warm)):
             total = [sum(r[k][i] for k in ("import", "build", "first_step")) for i in (0, 1)]

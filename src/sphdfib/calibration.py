@@ -1,17 +1,18 @@
 """Throughput measured on this machine, for the run-time estimates of `sphdfib check` and `sweep`.
 
-Every finished run of at least ``MIN_RECORD_SECONDS`` adds its particle-steps per second, its
+Every finished run of at least ``MIN_RECORD_SECONDS`` after its first step (the first step of a
+process carries the compilation) adds its particle-steps per second over those seconds, its
 numba thread count, h/dx and particle count to a small JSON file in the user's cache directory
 (``$SPHDFIB_CACHE_DIR``, else ``$XDG_CACHE_HOME/sphdfib``, else ``~/.cache/sphdfib``), under a key
-naming the CPU model and core count. An estimate then uses the median per-thread rate of this
-machine's runs at the nearest h/dx times the threads it will use, and falls back to the reference
+naming the CPU model and core count. An estimate then uses the median rate of this machine's
+runs at the nearest h/dx with the thread count it will use (or, when none used that count, the
+median per-thread rate times the threads: optimistic by the parallel efficiency), and falls back to the reference
 machine's benchmark figures when this machine has no run to go by. A cache that cannot be read or
 written never stops a run: it is skipped with a debug message.
 """
 
 from __future__ import annotations
 
-import fcntl
 import json
 import logging
 import os
@@ -24,7 +25,7 @@ from .io import atomic_write_text
 log = logging.getLogger("sphdfib")
 
 #: runs shorter than this (wall seconds) are dominated by start-up and are not recorded
-MIN_RECORD_SECONDS = 30.0
+MIN_RECORD_SECONDS = 60.0
 #: runs below this particle count carry a per-step overhead the large ones do not
 MIN_RECORD_PARTICLES = 20_000
 #: records kept per machine (the newest)
@@ -65,38 +66,77 @@ def _read(path: Path) -> dict:
         return {}
 
 
+def _is_record(r) -> bool:
+    try:
+        return (isinstance(r, dict) and float(r["h_over_dx"]) > 0 and float(r["rate"]) > 0
+                and int(r["threads"]) > 0)
+    except (KeyError, TypeError, ValueError):
+        return False
+
+
+def _records(data: dict) -> list[dict]:
+    """This machine's well-formed records (anything else in the file is ignored)."""
+    runs = data.get(machine_key(), [])
+    return [r for r in runs if _is_record(r)] if isinstance(runs, list) else []
+
+
+def _locked(lock_path: Path):
+    """An exclusive lock on ``lock_path`` where the platform has flock (sweep workers finish
+    concurrently); elsewhere none: the atomic replace still keeps the file whole."""
+    from contextlib import contextmanager, nullcontext
+
+    try:
+        import fcntl
+    except ImportError:
+        return nullcontext()
+
+    @contextmanager
+    def held():
+        with open(lock_path, "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            yield
+
+    return held()
+
+
 def record_run(*, h_over_dx: float, particles: int, threads: int, wall_seconds: float,
                particle_steps_per_second: float) -> bool:
-    """Add one finished run to this machine's records; returns whether it was recorded."""
+    """Add one finished run to this machine's records; returns whether it was recorded. Never
+    raises: a cache that cannot be read or written is skipped."""
     if wall_seconds < MIN_RECORD_SECONDS or particles < MIN_RECORD_PARTICLES or particle_steps_per_second <= 0:
         return False
     path = throughput_file()
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        with open(path.with_suffix(".lock"), "w") as lock:  # sweep workers finish concurrently
-            fcntl.flock(lock, fcntl.LOCK_EX)
+        with _locked(path.with_suffix(".lock")):
             data = _read(path)
-            runs = data.setdefault(machine_key(), [])
+            runs = _records(data)
             runs.append({"h_over_dx": float(h_over_dx), "particles": int(particles), "threads": int(threads),
                          "rate": float(particle_steps_per_second)})
             data[machine_key()] = runs[-MAX_RECORDS:]
             atomic_write_text(path, json.dumps(data, indent=1) + "\n")
         return True
-    except OSError as exc:
+    except Exception as exc:
         log.debug("throughput not recorded in %s: %s", path, exc)
         return False
 
 
-def measured_rate(h_over_dx: float, threads: int) -> tuple[float, int] | None:
-    """(particle-steps/s with ``threads`` threads, number of runs it rests on) from this machine's
-    records at the nearest recorded h/dx within HDX_MATCH, or None."""
-    runs = _read(throughput_file()).get(machine_key(), [])
-    runs = [r for r in runs if isinstance(r, dict) and {"h_over_dx", "rate", "threads"} <= r.keys()]
+def measured_rate(h_over_dx: float, threads: int) -> tuple[float, int, float] | None:
+    """(particle-steps/s with ``threads`` threads, number of runs it rests on, their h/dx) from this
+    machine's records at the nearest recorded h/dx within HDX_MATCH, or None.
+
+    Records with the same thread count give their median rate; without any, the median
+    per-thread rate is scaled by ``threads``.
+    """
+    runs = _records(_read(throughput_file()))
     if not runs:
         return None
-    nearest = min(runs, key=lambda r: abs(r["h_over_dx"] - h_over_dx))["h_over_dx"]
+    nearest = float(min(runs, key=lambda r: abs(float(r["h_over_dx"]) - h_over_dx))["h_over_dx"])
     if abs(nearest - h_over_dx) > HDX_MATCH:
         return None
-    same = [r for r in runs if abs(r["h_over_dx"] - nearest) <= 1e-9 and r["threads"] > 0]
-    per_thread = statistics.median(r["rate"] / r["threads"] for r in same)
-    return per_thread * threads, len(same)
+    same = [r for r in runs if abs(float(r["h_over_dx"]) - nearest) <= 1e-9]
+    matching = [r for r in same if int(r["threads"]) == int(threads)]
+    if matching:
+        return statistics.median(float(r["rate"]) for r in matching), len(matching), nearest
+    per_thread = statistics.median(float(r["rate"]) / int(r["threads"]) for r in same)
+    return per_thread * threads, len(same), nearest

@@ -65,8 +65,16 @@ def _duration(seconds: float) -> str:
     return f"{seconds / 3600:.1f} h"
 
 
-def estimate(case: Case) -> dict[str, float]:
-    """Particle counts, memory and run-time estimate of a case (builds the particles)."""
+def _run_threads() -> int:
+    """numba threads a run of this process would use (NUMBA_NUM_THREADS, else the cores)."""
+    import numba
+
+    return int(numba.config.NUMBA_NUM_THREADS)
+
+
+def estimate(case: Case, threads: int | None = None) -> dict[str, float]:
+    """Particle counts, memory and run-time estimate of a case (builds the particles), at
+    ``threads`` numba threads in all (default: what a run here would use)."""
     from .geometry import build_particles
 
     try:
@@ -74,10 +82,10 @@ def estimate(case: Case) -> dict[str, float]:
     except (CaseError, ValueError) as exc:
         _fail(str(exc))
     hdx = case.numerics.h_over_dx
-    measured = measured_rate(hdx, os.cpu_count() or 1)
+    measured = measured_rate(hdx, threads or _run_threads())
     if measured is not None:
-        rate, n_runs = measured
-        source = f"measured on this machine ({n_runs} run{'s' if n_runs != 1 else ''} at h/dx = {hdx:g})"
+        rate, n_runs, hdx_runs = measured
+        source = f"measured on this machine ({n_runs} run{'s' if n_runs != 1 else ''} at h/dx = {hdx_runs:g})"
     else:
         rate = REFERENCE_THROUGHPUT[min(REFERENCE_THROUGHPUT, key=lambda k: abs(k - hdx))]
         rate *= (2.0 / hdx) ** 2 if hdx > 2.0 else 1.0
@@ -247,7 +255,7 @@ def sweep(
     estimate_source = {}
     for p in sw.points:
         state, _ = point_state(p.run_dir(root), p.case)
-        e = estimate(p.case)  # exits 2 with the message if a point cannot be built
+        e = estimate(p.case, workers * threads)  # exits 2 with the message if a point cannot be built
         costs[p.name] = e["seconds"]
         estimate_source[p.name] = e["rate_source"]
         if p.name not in chosen:

@@ -72,13 +72,18 @@ class _Progress:
 
 
 def _record_throughput(case: Case, sim) -> None:
-    """This machine's measured rate, for later run-time estimates (calibration.py)."""
-    import numba
+    """This machine's measured rate after the first step, for later run-time estimates
+    (calibration.py); a failure here never fails the finished run."""
+    try:
+        import numba
 
-    from .calibration import record_run
+        from .calibration import record_run
 
-    record_run(h_over_dx=case.numerics.h_over_dx, particles=sim.ps.n, threads=int(numba.get_num_threads()),
-               wall_seconds=sim.wall_seconds, particle_steps_per_second=sim.particle_steps_per_second())
+        rate, seconds = sim.steady_throughput()
+        record_run(h_over_dx=case.numerics.h_over_dx, particles=sim.ps.n, threads=int(numba.get_num_threads()),
+                   wall_seconds=seconds, particle_steps_per_second=rate)
+    except Exception as exc:  # the run's results are written; the estimate cache is a convenience
+        log.debug("throughput not recorded: %s", exc)
 
 
 def run_case(case: Case, out: str | Path, *, resume: bool = False, overwrite: bool = False,

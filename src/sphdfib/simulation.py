@@ -234,9 +234,13 @@ class Simulation:
         """Run to the end time (or max_steps), firing callbacks on their schedules."""
         self.wall_start = time.perf_counter() - self.wall_seconds
         self._fire()
+        first = True
         while not self.finished:
             self.advance()
             self.wall_seconds = time.perf_counter() - self.wall_start
+            if first:  # the first step of a process carries the compilation (or the cache load)
+                self._rate_origin = (self.step, self.wall_seconds)
+                first = False
             self._fire()
             if progress is not None:
                 progress(self)
@@ -261,3 +265,12 @@ class Simulation:
 
     def particle_steps_per_second(self) -> float:
         return self.ps.n * self.step / self.wall_seconds if self.wall_seconds > 0 else 0.0
+
+    def steady_throughput(self) -> tuple[float, float]:
+        """(particle-steps/s, seconds it was measured over) of this process's run after its first
+        step, so without the compilation or cache load; (0, 0) before a second step."""
+        origin = getattr(self, "_rate_origin", None)
+        if origin is None or self.step <= origin[0] or self.wall_seconds <= origin[1]:
+            return 0.0, 0.0
+        seconds = self.wall_seconds - origin[1]
+        return self.ps.n * (self.step - origin[0]) / seconds, seconds

@@ -436,8 +436,8 @@ def plot_towed_wake(x, y, u, v, path: str | Path, case_name: str, t: float, *, b
     ax.set_xlim(bounds[0], bounds[1])
     ax.set_ylim(bounds[2], bounds[3])
     ax.set_aspect("equal")
-    ax.set_xlabel("x / D")
-    ax.set_ylabel("y / D")
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
     ax.set_title(f"{case_name}: body-frame streamlines around {body}, t = {t:.4g}", fontsize=10)
     return _save(fig, path)
 

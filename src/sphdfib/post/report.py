@@ -649,7 +649,8 @@ def _spectra_figure(ctx: _Context) -> None:
 
 def _towed_wake(ctx: _Context, name: str, spec) -> dict:
     """Drag coefficient over the last 20 % of the record and the recirculation length L/D of
-    the last snapshot, for a towed body (post/wake.py)."""
+    every snapshot of the moving body, for a towed body (post/wake.py). The validated L/D is
+    that of the last snapshot (none if it cannot be measured there)."""
     from ..geometry import build_bodies
     from .wake import drag_coefficient, recirculation_length
 
@@ -676,9 +677,11 @@ def _towed_wake(ctx: _Context, name: str, spec) -> dict:
             except Exception as exc:
                 ctx.notes.append(f"bodies.{name}: no wake length at snapshot {i} ({type(exc).__name__}: {exc})")
         if history:
-            out["wake_time"], out["wake_length"] = history[-1]
             out["wake_length_history"] = {"t": [h[0] for h in history], "L_over_D": [h[1] for h in history]}
-            _wake_figure(ctx, name, body, spec, out["wake_length"])
+            if history[-1][0] == float(ctx.times[-1]):
+                out["wake_time"], out["wake_length"] = history[-1]
+            if ctx.make_figures:
+                _wake_figure(ctx, name, body, spec, out.get("wake_length", float("nan")))
     d = case.domain
     across = d.height if abs(velocity[0]) >= abs(velocity[1]) else d.length
     out["blockage"] = (spec.diameter or 0.0) / across
@@ -686,7 +689,8 @@ def _towed_wake(ctx: _Context, name: str, spec) -> dict:
 
 
 def _wake_figure(ctx: _Context, name: str, body, spec, wake_length: float) -> None:
-    """Body-frame streamlines and vorticity of the last snapshot, 6 D behind to 2 D ahead."""
+    """Body-frame streamlines and vorticity of the last snapshot, from 2 D ahead of the body to
+    6 D behind it (or 1.5 D past the end of a longer bubble)."""
     case = ctx.case
     t, pts, data = ctx.snapshot(-1)
     st = body.motion.state(t)
@@ -694,7 +698,8 @@ def _wake_figure(ctx: _Context, name: str, body, spec, wake_length: float) -> No
     e = ub / np.hypot(*ub)
     d = float(spec.diameter)
     corners = [(st.x + a * e[0] + b * e[1], st.y + a * e[1] - b * e[0])
-               for a in (-6.0 * d, 2.0 * d) for b in (-2.5 * d, 2.5 * d)]
+               for a in (-max(6.0, (wake_length if np.isfinite(wake_length) else 0.0) + 2.0) * d, 2.0 * d)
+               for b in (-2.5 * d, 2.5 * d)]
     xs, ys = zip(*corners)
     bounds = (min(xs), max(xs), min(ys), max(ys))
     try:
