@@ -431,7 +431,7 @@ def plot_towed_wake(x, y, u, v, path: str | Path, case_name: str, t: float, *, b
         e = np.asarray(direction, dtype=float) / np.hypot(*direction)
         s_end = radius + 2.0 * radius * wake_length
         ax.plot([cx - s_end * e[0]], [cy - s_end * e[1]], marker="x", color="C2", ms=8, mew=2, zorder=4,
-                label=f"end of the recirculation, L/D = {wake_length:.3f}")
+                label=f"end of the recirculation in this snapshot, L/D = {wake_length:.3f}")
         ax.legend(fontsize=8, loc="upper right")
     ax.set_xlim(bounds[0], bounds[1])
     ax.set_ylim(bounds[2], bounds[3])

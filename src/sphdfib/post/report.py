@@ -650,7 +650,7 @@ def _spectra_figure(ctx: _Context) -> None:
 def _towed_wake(ctx: _Context, name: str, spec) -> dict:
     """Drag coefficient over the last 20 % of the record and the recirculation length L/D of
     every snapshot of the moving body, for a towed body (post/wake.py). The validated L/D is
-    that of the last snapshot (none if it cannot be measured there)."""
+    the mean over the snapshots in the drag's window."""
     from ..geometry import build_bodies
     from .wake import drag_coefficient, recirculation_length
 
@@ -678,10 +678,19 @@ def _towed_wake(ctx: _Context, name: str, spec) -> dict:
                 ctx.notes.append(f"bodies.{name}: no wake length at snapshot {i} ({type(exc).__name__}: {exc})")
         if history:
             out["wake_length_history"] = {"t": [h[0] for h in history], "L_over_D": [h[1] for h in history]}
-            if history[-1][0] == float(ctx.times[-1]):
-                out["wake_time"], out["wake_length"] = history[-1]
+            # L/D of one snapshot carries the particle noise (about +-0.05 here): average the
+            # snapshots in the drag's window
+            start = out.get("window", [ctx.times[-1]])[0]
+            late = [L for t, L in history if t >= start - 1e-9 and np.isfinite(L)]
+            out["wake_length"] = float("nan")  # no bubble (yet) in the window
+            if late:
+                out["wake_length"] = float(np.mean(late))
+                out["wake_length_range"] = [float(min(late)), float(max(late))]
+                out["wake_length_snapshots"] = len(late)
+                out["wake_time"] = [float(start), float(history[-1][0])]
             if ctx.make_figures:
-                _wake_figure(ctx, name, body, spec, out.get("wake_length", float("nan")))
+                last = history[-1][1] if history[-1][0] == float(ctx.times[-1]) else float("nan")
+                _wake_figure(ctx, name, body, spec, last)
     d = case.domain
     across = d.height if abs(velocity[0]) >= abs(velocity[1]) else d.length
     out["blockage"] = (spec.diameter or 0.0) / across
@@ -738,7 +747,9 @@ def _validate_towed_re40(ctx: _Context) -> None:
         ctx.metrics["wake_length_error"] = _metric(
             abs(wake["wake_length"] / l_ref - 1.0), 0.10,
             f"|L/D/{l_ref:.2f} - 1| (literature {RE40_WAKE_LENGTH[0]}-{RE40_WAKE_LENGTH[1]}); "
-            f"L/D = {wake['wake_length']:.3f} at t = {wake.get('wake_time', float('nan')):.4g}")
+            f"L/D = {wake['wake_length']:.3f}, mean of {wake['wake_length_snapshots']} snapshots over t = "
+            f"{wake['wake_time'][0]:.4g}-{wake['wake_time'][1]:.4g} (range {wake['wake_length_range'][0]:.3f}-"
+            f"{wake['wake_length_range'][1]:.3f})")
 
 
 _VALIDATORS["towed_cylinder_re40"] = _validate_towed_re40
