@@ -25,34 +25,19 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import shutil
 from pathlib import Path
 
 import numpy as np
 
 from sphdfib import load_case, open_run, run
+from sphdfib.post.convergence import grid_convergence
 from sphdfib.post.report import post_process
 from sphdfib.sweep import run_status
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 TOLERANCE = 0.05
-
-
-def richardson(f: list[float], r: float = 2.0) -> dict:
-    """Observed order, extrapolated value and fine-grid GCI of three values, coarse to fine."""
-    f3, f2, f1 = f  # coarse, medium, fine
-    e21, e32 = f1 - f2, f2 - f3
-    out = {"values": f, "ratio": r, "e21": e21, "e32": e32}
-    if e21 == 0.0 or e32 == 0.0 or e32 / e21 < 0:
-        out.update(p=None, extrapolated=None, gci_fine=None,
-                   convergence="oscillatory" if e21 * e32 < 0 else "converged to round-off")
-        return out
-    p = abs(math.log(abs(e32 / e21))) / math.log(r)
-    ext = (r**p * f1 - f2) / (r**p - 1.0)
-    out.update(p=p, extrapolated=ext, gci_fine=1.25 * abs(e21 / f1) / (r**p - 1.0), convergence="monotonic")
-    return out
 
 
 def sph_coefficients(out: Path) -> dict:
@@ -106,8 +91,8 @@ def main() -> None:
         print(json.dumps(lbm[-1]), flush=True)
     entry = {"re": args.re, "sph": sph, "lbm": lbm, "tolerance": TOLERANCE}
     for k in ("cx", "cy"):
-        s = richardson([x[k] for x in sph])
-        lb = richardson([x[k] for x in lbm])
+        s = grid_convergence([x[k] for x in sph], args.spacing)
+        lb = grid_convergence([x[k] for x in lbm], [1.0 / n for n in args.cells])
         ref = lb["extrapolated"] if lb["extrapolated"] is not None else lbm[-1][k]
         entry[k] = {"sph": s, "lbm": lb, "reference": ref,
                     "finest_vs_reference": sph[-1][k] / ref - 1.0 if ref else None,
