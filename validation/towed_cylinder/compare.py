@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from sphdfib import load_case, open_run, run
+from sphdfib.post.convergence import grid_convergence
 from sphdfib.post.plots import _figure, _save, lowpass
 from sphdfib.post.report import post_process
 from sphdfib.post.wake import RE40_DRAG, RE40_WAKE_LENGTH
@@ -51,7 +52,7 @@ REFERENCE = {"cd": float(np.mean(RE40_DRAG)), "wake_length": float(np.mean(RE40_
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--resolution", nargs="+", type=int, default=[10], help="D/dx values")
+    ap.add_argument("--resolution", nargs="+", type=float, default=[10.0], help="D/dx values")
     ap.add_argument("--set", action="append", default=[], dest="overrides", metavar="KEY=VALUE",
                     help="further case overrides (recorded with the result)")
     ap.add_argument("--out", type=Path, default=HERE / "runs")
@@ -63,26 +64,29 @@ def main() -> None:
     for res in sorted(args.resolution):
         overrides = [f"numerics.spacing={1.0 / res!r}"] + args.overrides
         case = load_case(CASE, overrides)
-        out = args.out / f"d{res}"
+        out = args.out / f"d{res:g}"
         status = run_status(out)
         if status != "finished":
-            print(f"D/dx = {res}: {case.n_steps} steps ({'resuming' if status else 'new'})", flush=True)
+            print(f"D/dx = {res:g}: {case.n_steps} steps ({'resuming' if status else 'new'})", flush=True)
             run(case, out, resume=status is not None, progress=False)
-        results[f"d{res}"] = evaluate(out, res, args.overrides, tuple(args.common_window))
-        print(json.dumps({k: v for k, v in results[f"d{res}"].items() if k != "wake_length_history"}), flush=True)
+        results[f"d{res:g}"] = evaluate(out, res, args.overrides, tuple(args.common_window))
+        results.pop("convergence", None)
+        if len(resolutions := sorted(float(k[1:]) for k in results if k.startswith("d"))) >= 3:
+            results["convergence"] = convergence(results, resolutions[-3:])
+        print(json.dumps({k: v for k, v in results[f"d{res:g}"].items() if k != "wake_length_history"}), flush=True)
         results_path.write_text(json.dumps(results, indent=2) + "\n")
         (HERE / "results.md").write_text(results_table(results))
-    runs = {int(k[1:]): args.out / k for k in results if (args.out / k / "summary.json").exists()}
+    runs = {float(k[1:]): args.out / k for k in results if k.startswith("d") and (args.out / k / "summary.json").exists()}
     if runs:
         (HERE / "figures").mkdir(exist_ok=True)
         plot_histories(runs, results, HERE / "figures" / "towed_drag_and_wake.png")
         finest = max(runs)
         src = runs[finest] / "figures" / "wake_cylinder.png"
         if src.exists():
-            shutil.copy(src, HERE / "figures" / f"d{finest}_wake_cylinder.png")
+            shutil.copy(src, HERE / "figures" / f"d{finest:g}_wake_cylinder.png")
 
 
-def evaluate(out: Path, res: int, overrides: list[str], common_window: tuple[float, float]) -> dict:
+def evaluate(out: Path, res: float, overrides: list[str], common_window: tuple[float, float]) -> dict:
     """Post-process one run and compare its drag and recirculation length with the literature."""
     summary = post_process(out)
     data = open_run(out)
@@ -94,7 +98,7 @@ def evaluate(out: Path, res: int, overrides: list[str], common_window: tuple[flo
     covered = t.size and t[0] <= common_window[0] and t[-1] >= common_window[1]
     cd_common = float(np.mean(-np.asarray(ts["cylinder_Cx"])[in_window])) if covered else float("nan")
     entry = {
-        "d_over_dx": res, "h_over_dx": case.numerics.h_over_dx, "overrides": overrides,
+        "d_over_dx": float(res), "h_over_dx": case.numerics.h_over_dx, "overrides": overrides,
         "tank": [case.domain.length, case.domain.height], "end_time": case.time.end,
         "body_viscous_velocity": case.numerics.body_viscous_velocity,
         "particles": prov["particles"], "steps": prov["steps"], "wall_seconds": prov["wall_seconds"],
@@ -117,32 +121,63 @@ def evaluate(out: Path, res: int, overrides: list[str], common_window: tuple[flo
     return entry
 
 
+def convergence(results: dict, resolutions: list[float]) -> dict:
+    """Observed order, extrapolation and GCI (post/convergence.py) of the three given D/dx, for C_d
+    over the common window (all runs cover it) and for L/D."""
+    runs = [results[f"d{r:g}"] for r in resolutions]
+    spacings = [1.0 / r for r in resolutions]
+    out = {"d_over_dx": resolutions,
+           "cd_common_window": grid_convergence([r["cd_common_window"]["value"] for r in runs], spacings),
+           "wake_length": grid_convergence([r["wake_length"]["value"] for r in runs], spacings)}
+    for key in ("cd_common_window", "wake_length"):
+        ext = out[key]["extrapolated"]
+        ref = REFERENCE["cd" if key.startswith("cd") else "wake_length"]
+        out[key]["extrapolated_vs_reference"] = None if ext is None else ext / ref - 1.0
+    return out
+
+
 def results_table(results: dict) -> str:
     """Markdown table: one line per resolution."""
     lines = ["| D/dx | tank | t_end | particles | steps | wall time (s) | C_d (1.54 +-5 %) | C_d drift | "
              "C_d over the common window | L/D (2.24 +-10 %) | pass |", "|---" * 11 + "|"]
-    for r in sorted(results.values(), key=lambda r: r["d_over_dx"]):
+    runs = {k: v for k, v in results.items() if k.startswith("d")}
+    for r in sorted(runs.values(), key=lambda r: r["d_over_dx"]):
         cd, wl = r["cd"], r["wake_length"]
         lines.append(
-            f"| {r['d_over_dx']} | {r['tank'][0]:g} x {r['tank'][1]:g} | {r['end_time']:g} | {r['particles']} | "
+            f"| {r['d_over_dx']:g} | {r['tank'][0]:g} x {r['tank'][1]:g} | {r['end_time']:g} | {r['particles']} | "
             f"{r['steps']} | {r['wall_seconds']:.0f} | {cd['value']:.4f} ({100 * cd['error']:+.1f} %) | "
             f"{r['cd_drift']:+.4f} | {r['cd_common_window']['value']:.4f} (t = {r['cd_common_window']['window'][0]:g}-"
             f"{r['cd_common_window']['window'][1]:g}) | {wl['value']:.3f} ({100 * wl['error']:+.1f} %; "
             f"{r['wake_length_snapshots']} snapshots, {r['wake_length_range'][0]:.3f}-{r['wake_length_range'][1]:.3f}) | "
             f"{'yes' if r['pass'] else 'NO'} |")
-    lines += ["", f"C_d literature {RE40_DRAG[0]}-{RE40_DRAG[1]}, L/D literature {RE40_WAKE_LENGTH[0]}-"
+    lines += ["", f"C_d literature {RE40_DRAG[0]:.2f}-{RE40_DRAG[1]:.2f}, L/D literature {RE40_WAKE_LENGTH[0]:.2f}-"
               f"{RE40_WAKE_LENGTH[1]} (unbounded); blockage D/H of the tank "
-              f"{100 * next(iter(results.values()))['blockage']:.1f} %. C_d drift: mean of the second half of "
+              f"{100 * next(iter(runs.values()))['blockage']:.1f} %. C_d drift: mean of the second half of "
               "the averaging window minus that of the first."]
-    for r in sorted(results.values(), key=lambda r: r["d_over_dx"]):
+    if "convergence" in results:
+        conv = results["convergence"]
+        lines += ["", f"Grid convergence over D/dx = {', '.join(f'{d:g}' for d in conv['d_over_dx'])} (Celik et al. 2008):", "",
+                  "| quantity | values | convergence | observed order | extrapolated | vs literature middle | GCI fine |",
+                  "|---|---|---|---|---|---|---|"]
+        for key, label in (("cd_common_window", "C_d, common window"), ("wake_length", "L/D")):
+            g = conv[key]
+
+            def num(v, fmt):
+                return "-" if v is None else format(v, fmt)
+
+            lines.append(f"| {label} | {', '.join(f'{v:.4f}' for v in g['values'])} | {g['convergence']} | "
+                         f"{num(g['p'], '.2f')} | {num(g['extrapolated'], '.4f')} | "
+                         f"{num(None if g['extrapolated_vs_reference'] is None else 100 * g['extrapolated_vs_reference'], '+.1f')} % | "
+                         f"{num(None if g['gci_fine'] is None else 100 * g['gci_fine'], '.2f')} % |")
+    for r in sorted(runs.values(), key=lambda r: r["d_over_dx"]):
         hist = r.get("wake_length_history") or {}
         if hist:
-            lines += ["", f"L/D against time at D/dx = {r['d_over_dx']}: " + ", ".join(
+            lines += ["", f"L/D against time at D/dx = {r['d_over_dx']:g}: " + ", ".join(
                 f"{t:g}: {v:.3f}" for t, v in zip(hist["t"], hist["L_over_D"]))]
     return "\n".join(lines) + "\n"
 
 
-def plot_histories(runs: dict[int, Path], results: dict, path: Path) -> Path:
+def plot_histories(runs: dict[float, Path], results: dict, path: Path) -> Path:
     """C_d(t) (low-passed at f D/U = 0.5, raw underneath) and L/D(t) of every resolution, over the
     literature bands."""
     fig = _figure(10.0, 4.0)
@@ -153,10 +188,10 @@ def plot_histories(runs: dict[int, Path], results: dict, path: Path) -> Path:
         colour = f"C{i}"
         smooth = lowpass(t, cd, 0.5)
         ax1.plot(t, cd, lw=0.4, alpha=0.3, color=colour)
-        ax1.plot(t, cd if smooth is None else smooth, lw=1.4, color=colour, label=f"D/dx = {res}")
-        hist = results[f"d{res}"].get("wake_length_history") or {}
+        ax1.plot(t, cd if smooth is None else smooth, lw=1.4, color=colour, label=f"D/dx = {res:g}")
+        hist = results[f"d{res:g}"].get("wake_length_history") or {}
         if hist:
-            ax2.plot(hist["t"], hist["L_over_D"], "o-", color=colour, ms=3, label=f"D/dx = {res}")
+            ax2.plot(hist["t"], hist["L_over_D"], "o-", color=colour, ms=3, label=f"D/dx = {res:g}")
     ax1.axhspan(*RE40_DRAG, color="0.8", label=f"literature {RE40_DRAG[0]}-{RE40_DRAG[1]}")
     ax2.axhspan(*RE40_WAKE_LENGTH, color="0.8", label=f"literature {RE40_WAKE_LENGTH[0]}-{RE40_WAKE_LENGTH[1]}")
     ax1.set_ylim(0.0, 4.0)
