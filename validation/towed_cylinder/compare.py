@@ -1,8 +1,11 @@
 """Cylinder towed at constant speed through fluid at rest, Re = 40, against the literature.
 
-    python validation/towed_cylinder/compare.py --resolution 10          # D/dx = 10: about 35 min on 2 cores
-    python validation/towed_cylinder/compare.py --resolution 15 --set time.end=30 \\
-        --set domain.length=44 --set "bodies.cylinder.centre=[6.0, 12.0]"   # D/dx = 15, towed 29 D: 50 min
+    # the resolution ladder, towed 29.5 D in a 44 D x 24 D tank: about 1.5 h on 2 cores
+    python validation/towed_cylinder/compare.py --resolution 10 12.5 15 --set time.end=30 \\
+        --set domain.length=44 --set "bodies.cylinder.centre=[6.0, 12.0]" --set output.particles_every=2.5
+    # the case as shipped at D/dx = 10, towed 44.5 D in 64 D x 24 D: about 32 min
+    python validation/towed_cylinder/compare.py --resolution 10 --set output.particles_every=2.5 \\
+        --out validation/towed_cylinder/runs/long --record validation/towed_cylinder/long_tow.json
 
 Each D/dx runs `cases/towed_cylinder_re40.toml` with `--set numerics.spacing=1/(D/dx)` (and the
 further `--set` overrides, recorded with the result) into `validation/towed_cylinder/runs/d<D/dx>/`
@@ -56,10 +59,14 @@ def main() -> None:
     ap.add_argument("--set", action="append", default=[], dest="overrides", metavar="KEY=VALUE",
                     help="further case overrides (recorded with the result)")
     ap.add_argument("--out", type=Path, default=HERE / "runs")
+    ap.add_argument("--record", type=Path, default=HERE / "results.json",
+                    help="results file (JSON; the Markdown table goes beside it, and the figures to figures/ "
+                         "under its stem when it is not results.json)")
     ap.add_argument("--common-window", nargs=2, type=float, default=[24.0, 30.0], metavar=("T0", "T1"),
                     help="times over which C_d of every run is also averaged")
     args = ap.parse_args()
-    results_path = HERE / "results.json"
+    results_path = args.record
+    prefix = "" if results_path.stem == "results" else f"{results_path.stem}_"
     results = json.loads(results_path.read_text()) if results_path.exists() else {}
     for res in sorted(args.resolution):
         overrides = [f"numerics.spacing={1.0 / res!r}"] + args.overrides
@@ -75,15 +82,15 @@ def main() -> None:
             results["convergence"] = convergence(results, resolutions[-3:])
         print(json.dumps({k: v for k, v in results[f"d{res:g}"].items() if k != "wake_length_history"}), flush=True)
         results_path.write_text(json.dumps(results, indent=2) + "\n")
-        (HERE / "results.md").write_text(results_table(results))
+        results_path.with_suffix(".md").write_text(results_table(results))
     runs = {float(k[1:]): args.out / k for k in results if k.startswith("d") and (args.out / k / "summary.json").exists()}
     if runs:
         (HERE / "figures").mkdir(exist_ok=True)
-        plot_histories(runs, results, HERE / "figures" / "towed_drag_and_wake.png")
+        plot_histories(runs, results, HERE / "figures" / f"{prefix}towed_drag_and_wake.png")
         finest = max(runs)
         src = runs[finest] / "figures" / "wake_cylinder.png"
         if src.exists():
-            shutil.copy(src, HERE / "figures" / f"d{finest:g}_wake_cylinder.png")
+            shutil.copy(src, HERE / "figures" / f"{prefix}d{finest:g}_wake_cylinder.png")
 
 
 def evaluate(out: Path, res: float, overrides: list[str], common_window: tuple[float, float]) -> dict:
@@ -157,7 +164,7 @@ def results_table(results: dict) -> str:
     if "convergence" in results:
         conv = results["convergence"]
         lines += ["", f"Grid convergence over D/dx = {', '.join(f'{d:g}' for d in conv['d_over_dx'])} (Celik et al. 2008):", "",
-                  "| quantity | values | convergence | observed order | extrapolated | vs literature middle | GCI fine |",
+                  "| quantity | values | convergence | observed order | extrapolated | vs literature middle (%) | GCI fine (%) |",
                   "|---|---|---|---|---|---|---|"]
         for key, label in (("cd_common_window", "C_d, common window"), ("wake_length", "L/D")):
             g = conv[key]
@@ -167,8 +174,8 @@ def results_table(results: dict) -> str:
 
             lines.append(f"| {label} | {', '.join(f'{v:.4f}' for v in g['values'])} | {g['convergence']} | "
                          f"{num(g['p'], '.2f')} | {num(g['extrapolated'], '.4f')} | "
-                         f"{num(None if g['extrapolated_vs_reference'] is None else 100 * g['extrapolated_vs_reference'], '+.1f')} % | "
-                         f"{num(None if g['gci_fine'] is None else 100 * g['gci_fine'], '.2f')} % |")
+                         f"{num(None if g['extrapolated_vs_reference'] is None else 100 * g['extrapolated_vs_reference'], '+.1f')} | "
+                         f"{num(None if g['gci_fine'] is None else 100 * g['gci_fine'], '.2f')} |")
     for r in sorted(runs.values(), key=lambda r: r["d_over_dx"]):
         hist = r.get("wake_length_history") or {}
         if hist:
@@ -192,7 +199,7 @@ def plot_histories(runs: dict[float, Path], results: dict, path: Path) -> Path:
         hist = results[f"d{res:g}"].get("wake_length_history") or {}
         if hist:
             ax2.plot(hist["t"], hist["L_over_D"], "o-", color=colour, ms=3, label=f"D/dx = {res:g}")
-    ax1.axhspan(*RE40_DRAG, color="0.8", label=f"literature {RE40_DRAG[0]}-{RE40_DRAG[1]}")
+    ax1.axhspan(*RE40_DRAG, color="0.8", label=f"literature {RE40_DRAG[0]:.2f}-{RE40_DRAG[1]:.2f}")
     ax2.axhspan(*RE40_WAKE_LENGTH, color="0.8", label=f"literature {RE40_WAKE_LENGTH[0]}-{RE40_WAKE_LENGTH[1]}")
     ax1.set_ylim(0.0, 4.0)
     ax1.set_xlabel("t U / D")
