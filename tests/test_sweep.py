@@ -435,3 +435,17 @@ def test_dry_run_lists_the_points_and_says_what_its_estimate_rests_on(tmp_path):
     record_run(h_over_dx=1.5, particles=50_000, threads=1, wall_seconds=60.0, particle_steps_per_second=1e6)
     res = runner.invoke(app, ["sweep", str(path), "--out", str(out), "--dry-run"], env={"COLUMNS": "250"})
     assert res.exit_code == 0 and "measured on this machine (1 run" in res.output
+
+
+def test_run_or_reuse_runs_once_then_reuses_and_refuses_another_case(tmp_path):
+    from sphdfib.case import load_case
+    from sphdfib.sweep import run_or_reuse
+
+    overrides = ["numerics.spacing=0.1", "numerics.h_over_dx=1.5", "time.end=0.1", "walls.top.ramp_time=0.1"]
+    case = load_case(CASES / "cavity_re100.toml", overrides)
+    out = tmp_path / "run"
+    assert run_or_reuse(case, out) == "new"
+    assert run_or_reuse(case, out) == "reused"
+    other = load_case(CASES / "cavity_re100.toml", overrides + ["fluid.reynolds=50.0"])
+    with pytest.raises(ValueError, match="different case"):
+        run_or_reuse(other, out)

@@ -323,6 +323,25 @@ def saved_case_differs(run_dir: Path, case: Case) -> list[str]:
     return diffs
 
 
+def run_or_reuse(case: Case, run_dir: Path, *, label: str = "") -> str:
+    """Make ``run_dir`` hold a finished (or diverged) run of ``case``, as the validation scripts
+    need: reuse one that is there, resume an interrupted one, else run it. Returns "reused",
+    "resumed" or "new"; raises ValueError, before any compute, if ``run_dir`` holds a run of a
+    different case (it is never overwritten)."""
+    from .runner import run_case
+
+    run_dir = Path(run_dir)
+    state, why = point_state(run_dir, case)
+    if state == "stale":
+        raise ValueError(why)
+    if state == "skip":
+        return "reused"
+    action = "resumed" if state == "resume" and run_status(run_dir) is not None else "new"
+    print(f"{label or run_dir}: {case.n_steps} steps ({'resuming' if action == 'resumed' else 'new'})", flush=True)
+    run_case(case, run_dir, resume=action == "resumed", progress=False)
+    return action
+
+
 def point_state(run_dir: Path, case: Case) -> tuple[str, str | None]:
     """(what to do, why) for a point: "skip" (finished or diverged with this case), "resume",
     "new", or "stale" (the directory holds another case: never overwritten)."""

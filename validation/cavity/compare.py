@@ -17,9 +17,9 @@ import json
 import shutil
 from pathlib import Path
 
-from sphdfib import load_case, open_run, run
+from sphdfib import load_case, open_run
 from sphdfib.post.report import post_process
-from sphdfib.sweep import run_status
+from sphdfib.sweep import run_or_reuse
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
@@ -41,10 +41,7 @@ def main() -> None:
             overrides = [f"numerics.spacing={dx!r}"] + ([f"time.end={args.end!r}"] if args.end else [])
             case = load_case(ROOT / "cases" / f"cavity_re{re}.toml", overrides)
             out = args.out / f"re{re}_dx{dx:g}"
-            status = run_status(out)
-            if status != "finished":
-                print(f"Re = {re}, dx = {dx:g}: {case.n_steps} steps ({'resuming' if status else 'new'})", flush=True)
-                run(case, out, resume=status is not None, progress=False)
+            run_or_reuse(case, out, label=f"Re = {re}, dx = {dx:g}")
             summary = post_process(out, data_dir=data_dir)
             prov = open_run(out).provenance
             v = summary["validation"]

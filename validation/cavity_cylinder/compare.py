@@ -30,10 +30,10 @@ from pathlib import Path
 
 import numpy as np
 
-from sphdfib import load_case, open_run, run
+from sphdfib import load_case, open_run
 from sphdfib.post.convergence import grid_convergence
 from sphdfib.post.report import post_process
-from sphdfib.sweep import run_status
+from sphdfib.sweep import run_or_reuse
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
@@ -71,10 +71,7 @@ def main() -> None:
         overrides = [f"numerics.spacing={dx!r}"] + ([f"time.end={args.end!r}"] if args.end else [])
         case = load_case(case_file, overrides)
         out = args.out / f"re{args.re}_dx{dx:g}"
-        status = run_status(out)
-        if status != "finished":
-            print(f"SPH Re = {args.re}, dx = {dx:g}: {case.n_steps} steps ({'resuming' if status else 'new'})", flush=True)
-            run(case, out, resume=status is not None, progress=False)
+        if run_or_reuse(case, out, label=f"SPH Re = {args.re}, dx = {dx:g}") != "reused":
             post_process(out)
         prov = open_run(out).provenance
         c = sph_coefficients(out)

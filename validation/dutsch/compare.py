@@ -27,9 +27,9 @@ import json
 import shutil
 from pathlib import Path
 
-from sphdfib import load_case, open_run, run
+from sphdfib import load_case, open_run
 from sphdfib.post.report import post_process
-from sphdfib.sweep import run_status
+from sphdfib.sweep import run_or_reuse
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
@@ -58,10 +58,7 @@ def main() -> None:
         overrides = [f"numerics.spacing={1.0 / res!r}"] + args.overrides
         case = load_case(CASE, overrides)
         out = args.out / f"d{res}"
-        status = run_status(out)
-        if status != "finished":
-            print(f"D/dx = {res}: {case.n_steps} steps ({'resuming' if status else 'new'})", flush=True)
-            run(case, out, resume=status is not None, progress=False)
+        run_or_reuse(case, out, label=f"D/dx = {res}")
         results[f"d{res}"] = evaluate(out, res, args.data_dir, args.overrides)
         print(json.dumps({k: v for k, v in results[f"d{res}"].items() if k != "stations"}), flush=True)
         results_path.write_text(json.dumps(results, indent=2) + "\n")

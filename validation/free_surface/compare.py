@@ -31,10 +31,10 @@ from pathlib import Path
 
 import numpy as np
 
-from sphdfib import load_case, open_run, run
+from sphdfib import load_case, open_run
 from sphdfib.post.report import post_process
 from sphdfib.simulation import SimulationDiverged
-from sphdfib.sweep import run_status
+from sphdfib.sweep import run_or_reuse
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
@@ -73,13 +73,10 @@ def main() -> None:
     for name in args.cases:
         case = load_case(ROOT / "cases" / f"{name}.toml")
         out = args.out / name
-        status = run_status(out)
-        if status not in ("finished", "diverged"):  # a diverged run keeps its diagnosis: remove runs/<case> to retry
-            print(f"{name}: running ({case.n_steps} steps)")
-            try:
-                run(case, out, resume=status is not None, progress=False)
-            except SimulationDiverged as exc:
-                print(f"{name}: the run went unstable ({exc.diagnosis}); comparing what it wrote")
+        try:  # a diverged run is reused with its diagnosis: remove runs/<case> to retry
+            run_or_reuse(case, out, label=name)
+        except SimulationDiverged as exc:
+            print(f"{name}: the run went unstable ({exc.diagnosis}); comparing what it wrote")
         summary = post_process(out, data_dir=data_dir)
         prov = open_run(out).provenance
         entry = {"status": prov["status"], "error": prov.get("error"), "t_end": prov.get("t"),

@@ -37,12 +37,12 @@ from pathlib import Path
 
 import numpy as np
 
-from sphdfib import load_case, open_run, run
+from sphdfib import load_case, open_run
 from sphdfib.post.convergence import grid_convergence
 from sphdfib.post.plots import _figure, _save, lowpass
 from sphdfib.post.report import post_process
 from sphdfib.post.wake import RE40_DRAG, RE40_WAKE_LENGTH
-from sphdfib.sweep import run_status
+from sphdfib.sweep import run_or_reuse, run_status
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
@@ -72,10 +72,7 @@ def main() -> None:
         overrides = [f"numerics.spacing={1.0 / res!r}"] + args.overrides
         case = load_case(CASE, overrides)
         out = args.out / f"d{res:g}"
-        status = run_status(out)
-        if status != "finished":
-            print(f"D/dx = {res:g}: {case.n_steps} steps ({'resuming' if status else 'new'})", flush=True)
-            run(case, out, resume=status is not None, progress=False)
+        run_or_reuse(case, out, label=f"D/dx = {res:g}")
         results[f"d{res:g}"] = evaluate(out, res, args.overrides, tuple(args.common_window))
         results.pop("convergence", None)
         if len(resolutions := sorted(float(k[1:]) for k in results if k.startswith("d"))) >= 3:
