@@ -18,6 +18,7 @@ import logging
 import os
 import platform
 import statistics
+from contextlib import contextmanager
 from pathlib import Path
 
 from .io import atomic_write_text
@@ -80,23 +81,18 @@ def _records(data: dict) -> list[dict]:
     return [r for r in runs if _is_record(r)] if isinstance(runs, list) else []
 
 
+@contextmanager
 def _locked(lock_path: Path):
     """An exclusive lock on ``lock_path`` where the platform has flock (sweep workers finish
     concurrently); elsewhere none: the atomic replace still keeps the file whole."""
-    from contextlib import contextmanager, nullcontext
-
     try:
         import fcntl
     except ImportError:
-        return nullcontext()
-
-    @contextmanager
-    def held():
-        with open(lock_path, "w") as lock:
-            fcntl.flock(lock, fcntl.LOCK_EX)
-            yield
-
-    return held()
+        yield
+        return
+    with open(lock_path, "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        yield
 
 
 def record_run(*, h_over_dx: float, particles: int, threads: int, wall_seconds: float,

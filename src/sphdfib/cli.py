@@ -175,7 +175,6 @@ def run(
 
 
 def _post(run_dir: Path, data_dir: Path | None) -> None:
-
     from .post.report import post_process
 
     if data_dir is None and os.environ.get("SPHDFIB_DATA_DIR"):
@@ -228,7 +227,6 @@ def sweep(
     """Run a parameter sweep: one run directory per point, on dask.distributed; resumable.
 
     The points still to run are submitted longest (by the estimate) first."""
-
     _setup_logging(verbose)
     from .sweep import SweepError, load_sweep, plan_workers, point_state, run_sweep, select_points
 

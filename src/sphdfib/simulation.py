@@ -130,6 +130,7 @@ class Simulation:
         self.callbacks: list[Callback] = []
         self.wall_start = time.perf_counter()
         self.wall_seconds = 0.0
+        self._rate_origin: tuple[int, float] | None = None  # (step, wall s) after this process's first step
         self.last_extremes = (0.0, 0.0, 0.0)
         self.fluid_bounds = fluid_limits(case)
 
@@ -269,7 +270,7 @@ class Simulation:
     def steady_throughput(self) -> tuple[float, float]:
         """(particle-steps/s, seconds it was measured over) of this process's run after its first
         step, so without the compilation or cache load; (0, 0) before a second step."""
-        origin = getattr(self, "_rate_origin", None)
+        origin = self._rate_origin
         if origin is None or self.step <= origin[0] or self.wall_seconds <= origin[1]:
             return 0.0, 0.0
         seconds = self.wall_seconds - origin[1]
