@@ -449,3 +449,37 @@ def test_run_or_reuse_runs_once_then_reuses_and_refuses_another_case(tmp_path):
     other = load_case(CASES / "cavity_re100.toml", overrides + ["fluid.reynolds=50.0"])
     with pytest.raises(ValueError, match="different case"):
         run_or_reuse(other, out)
+
+
+def test_run_or_reuse_extends_a_finished_run_to_a_later_end_as_if_run_at_once(tmp_path):
+    """A finished run asked for again with a later time.end continues from its final checkpoint,
+    and its final state is bit for bit that of one run to the later end; an earlier end, or a
+    later end with another change, is refused."""
+    import numpy as np
+
+    from sphdfib.case import load_case
+    from sphdfib.io.checkpoint import latest_checkpoint, load_checkpoint
+    from sphdfib.sweep import point_state, run_or_reuse
+
+    overrides = ["numerics.spacing=0.1", "numerics.h_over_dx=1.5", "walls.top.ramp_time=0.1"]
+    short = load_case(CASES / "cavity_re100.toml", overrides + ["time.end=0.1"])
+    long = load_case(CASES / "cavity_re100.toml", overrides + ["time.end=0.2"])
+    assert run_or_reuse(short, tmp_path / "extended") == "new"
+    assert point_state(tmp_path / "extended", long)[0] == "extend"
+    assert run_or_reuse(long, tmp_path / "extended") == "extended"
+    assert run_or_reuse(long, tmp_path / "extended") == "reused"
+    assert run_or_reuse(long, tmp_path / "at_once") == "new"
+    a, meta_a = load_checkpoint(latest_checkpoint(tmp_path / "extended" / "checkpoints"))
+    b, meta_b = load_checkpoint(latest_checkpoint(tmp_path / "at_once" / "checkpoints"))
+    assert meta_a["step"] == meta_b["step"] == long.n_steps
+    for key in b:
+        np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+    # the same rows, plus the one that closed the first run at its end time (kept, off schedule)
+    rows = [(tmp_path / d / "timeseries.csv").read_text().splitlines() for d in ("extended", "at_once")]
+    closing = [r for r in rows[0] if r.startswith(f"{short.n_steps},")]
+    assert len(closing) == 1 and [r for r in rows[0] if r not in closing] == rows[1]
+    with pytest.raises(ValueError, match="different case"):
+        run_or_reuse(short, tmp_path / "extended")  # an earlier end: not a truncation of the run
+    longer_other = load_case(CASES / "cavity_re100.toml", overrides + ["time.end=0.3", "fluid.reynolds=50.0"])
+    with pytest.raises(ValueError, match="different case"):
+        run_or_reuse(longer_other, tmp_path / "extended")

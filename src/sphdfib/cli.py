@@ -258,7 +258,7 @@ def sweep(
         estimate_source[p.name] = e["rate_source"]
         if p.name not in chosen:
             state = f"not selected ({state})"
-        elif state in ("new", "resume"):
+        elif state in ("new", "resume", "extend"):
             total += e["seconds"]
         table.add_row(p.name, *[str(v) for v in p.values.values()], f"{e['total']:,}", f"{p.case.n_steps:,}",
                       _duration(e["seconds"]), state)

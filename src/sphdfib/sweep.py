@@ -336,22 +336,39 @@ def run_or_reuse(case: Case, run_dir: Path, *, label: str = "") -> str:
         raise ValueError(why)
     if state == "skip":
         return "reused"
-    action = "resumed" if state == "resume" and run_status(run_dir) is not None else "new"
-    print(f"{label or run_dir}: {case.n_steps} steps ({'resuming' if action == 'resumed' else 'new'})", flush=True)
-    run_case(case, run_dir, resume=action == "resumed", progress=False)
+    if state == "extend":
+        action = "extended"
+    else:
+        action = "resumed" if state == "resume" and run_status(run_dir) is not None else "new"
+    doing = {"new": "new", "resumed": "resuming", "extended": "extending to t = %g" % case.time.end}[action]
+    print(f"{label or run_dir}: {case.n_steps} steps ({doing})", flush=True)
+    run_case(case, run_dir, resume=action != "new", progress=False)
     return action
 
 
 def point_state(run_dir: Path, case: Case) -> tuple[str, str | None]:
     """(what to do, why) for a point: "skip" (finished or diverged with this case), "resume",
-    "new", or "stale" (the directory holds another case: never overwritten)."""
+    "extend" (a finished run of this case to an earlier end time: it continues from its final
+    checkpoint, as ``sphdfib run --resume`` with a later ``time.end`` does), "new", or "stale"
+    (the directory holds another case: never overwritten)."""
     if not (run_dir / "case.toml").is_file():
         return "new", None
     diffs = saved_case_differs(run_dir, case)
+    if diffs == ["time"] and run_status(run_dir) != "diverged":
+        saved = _saved_case(run_dir)
+        later = saved.time.model_copy(update={"end": case.time.end, "max_steps": case.time.max_steps})
+        if later == case.time and case.time.end > saved.time.end:
+            return ("extend" if run_status(run_dir) == "finished" else "resume"), None
     if diffs:
         return "stale", (f"{run_dir} holds a run of a different case (sections {', '.join(diffs)}); "
                          "remove it or use another --out to run this point")
     return ("skip" if run_status(run_dir) in FINAL else "resume"), None
+
+
+def _saved_case(run_dir: Path) -> Case:
+    from .case import read_toml as _read
+
+    return parse_case(_read(run_dir / "case.toml"), str(run_dir / "case.toml"))
 
 
 def _clear_unstarted(path: Path) -> bool:
@@ -413,8 +430,8 @@ def run_point(case_toml: str, run_dir: str, threads: int, data_dir: str | None =
         if state == "skip":
             outcome.update(status=outcome["previous"], action="skipped")
         else:
-            resume = state == "resume"
-            action = "resumed" if resume else "ran"
+            resume = state in ("resume", "extend")
+            action = {"resume": "resumed", "extend": "extended"}.get(state, "ran")
             try:
                 result = run_case(case, path, resume=resume, progress=False)
                 outcome.update(status=result.status, action=action, steps=result.steps)
