@@ -1,7 +1,12 @@
 """In-line oscillating cylinder, KC = 5, Re = 100, against Dütsch, Durst, Becker & Lienhart (1998).
 
-    python validation/dutsch/compare.py --resolution 20          # D/dx = 20: about 35 min on 2 cores
-    python validation/dutsch/compare.py --resolution 20 40       # D/dx = 40: about 4.5 h more
+    python validation/dutsch/compare.py --resolution 20          # D/dx = 20, 10 periods: 44 min on 2 cores
+    python validation/dutsch/compare.py --resolution 40          # D/dx = 40, 10 periods: 5.9 h
+    python validation/dutsch/compare.py --resolution 40 --set time.end=20 --set output.phases_after=15
+                                                                 # 4 periods (2.4 h), phase snapshots in the 4th
+
+A run to an earlier end is extended, not repeated, when the script is run again with a later
+`time.end` and the same other settings (`run_or_reuse`).
 
 Each D/dx runs `cases/dutsch_kc5_re100.toml` with `--set numerics.spacing=1/(D/dx)` into
 `validation/dutsch/runs/d<D/dx>/` (a finished run is reused, an interrupted one resumed with
@@ -39,6 +44,8 @@ CASE = ROOT / "cases" / "dutsch_kc5_re100.toml"
 REFERENCE = {"cd": 2.10, "ci": 1.45}
 TOLERANCE = {"cd": 0.10, "ci": 0.05}
 FIGURES = ("dutsch_profiles", "forces_cylinder", "phases_cylinder")
+#: the oscillation period KC D / U_m of the case (KC = 5, D = 1, U_m = 1)
+PERIOD = 5.0
 
 
 def main() -> None:
@@ -91,7 +98,8 @@ def evaluate(out: Path, res: int, data_dir: Path, overrides: list[str]) -> dict:
         "d_over_dx": res, "h_over_dx": case.numerics.h_over_dx, "overrides": overrides,
         "body_viscous_velocity": case.numerics.body_viscous_velocity, "body_eta": case.numerics.body_eta,
         "particles": prov["particles"], "steps": prov["steps"], "wall_seconds": prov["wall_seconds"],
-        "threads": prov.get("threads"), "periods_fitted": mor["periods"],
+        "threads": prov.get("threads"), "t_end": case.time.end, "periods_run": case.time.end / PERIOD,
+        "periods_fitted": mor["periods"],
         "stations": stations, "stations_below_0.1": sum(x < 0.1 for x in stations.values()),
         "stations_total": len(stations), "station_rms_mean": sum(stations.values()) / max(1, len(stations)),
         "station_rms_max": max(stations.values(), default=float("nan")),
@@ -103,8 +111,9 @@ def evaluate(out: Path, res: int, data_dir: Path, overrides: list[str]) -> dict:
 
 def results_table(results: dict) -> str:
     """Markdown tables: one line per resolution, then the stations of each."""
-    lines = ["| D/dx | particles | steps | wall time (s) | stations < 0.1 U_m | mean / max station RMS | "
-             "C_d LSQ (2.10 +-10 %) | C_d Fourier | C_i LSQ (1.45 +-5 %) | C_i Fourier | pass |", "|---" * 11 + "|"]
+    lines = ["| D/dx | particles | periods run (fitted) | steps | wall time (s) | stations < 0.1 U_m | "
+             "mean / max station RMS | C_d LSQ (2.10 +-10 %) | C_d Fourier | C_i LSQ (1.45 +-5 %) | C_i Fourier | pass |",
+             "|---" * 12 + "|"]
     for r in sorted(results.values(), key=lambda r: r["d_over_dx"]):
         m = r["morison"]
 
@@ -112,7 +121,8 @@ def results_table(results: dict) -> str:
             return f"{m[k]['value']:.3f} ({100 * m[k]['error']:+.1f} %)"
 
         lines.append(
-            f"| {r['d_over_dx']} | {r['particles']} | {r['steps']} | {r['wall_seconds']:.0f} | "
+            f"| {r['d_over_dx']} | {r['particles']} | {r['periods_run']:g} ({r['periods_fitted']}) | {r['steps']} | "
+            f"{r['wall_seconds']:.0f} | "
             f"{r['stations_below_0.1']}/{r['stations_total']} | {r['station_rms_mean']:.3f} / {r['station_rms_max']:.3f} | "
             f"{fmt('cd_least_squares')} | {fmt('cd_fourier')} | {fmt('ci_least_squares')} | {fmt('ci_fourier')} | "
             f"{'yes' if r['pass'] else 'NO'} |")
