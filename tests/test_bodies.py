@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from sphdfib.bodies import Circle, Harmonic, Polygon, Rectangle, Rotation, Tabulated, Towing, UserMotion
-from sphdfib.case import CaseError, load_case, parse_case
+from sphdfib.case import CaseError, parse_case
 from sphdfib.geometry import build_particles
 from sphdfib.particles import BODY
 from sphdfib.simulation import Simulation

@@ -10,7 +10,6 @@ from scipy import integrate
 
 from sphdfib.kernels import kernel_alpha, wendland_c2_f_np, wendland_c2_np
 from sphdfib.neighbours import CellGrid, build_neighbour_order
-from sphdfib.physics.renormalise import renormalisation_pass
 
 
 # ------------------------------------------------------------------ kernel

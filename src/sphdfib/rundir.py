@@ -13,7 +13,6 @@ import os
 import platform
 import shutil
 import subprocess
-import time
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path

@@ -412,8 +412,6 @@ def run_point(case_toml: str, run_dir: str, threads: int, data_dir: str | None =
     path = Path(run_dir)
     outcome: dict[str, Any] = {"run_dir": str(path), "error": None}
     try:
-        import numba
-
         from .case import parse_case as _parse
         from .rundir import RunDirectoryError
         from .runner import RunInterrupted, run_case

@@ -9,7 +9,6 @@ cylinder position in D, velocities in U_m) and never copied into sphdfib.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
