@@ -312,3 +312,20 @@ def test_post_process_non_finite_metric_is_a_failure_not_nan_json(tmp_path):
     assert "u_linf" not in s["validation"] and s["passed"] is False
     assert any("u_linf" in n and "not computable" in n for n in s["notes"])
     strict_json(run / "summary.json")
+
+
+def test_lowpass_keeps_the_harmonics_below_the_cutoff_up_to_the_end_of_the_record():
+    """A Morison-shaped force plus noise at 37 f_osc, low-passed at 10 f_osc: the noise goes and
+    the signal stays, to 0.5 % of its amplitude, in the last period as well as in the middle
+    (the default 15-sample pad of filtfilt left an end transient of 16 % there)."""
+    from sphdfib.post.plots import lowpass
+
+    t = np.arange(0, 35201, 5) * (0.25 * 0.05 / 22)  # the Dütsch D/dx = 40 record to t = 20
+    phase = 2 * np.pi * t / 5.0
+    signal = 2.1 * np.abs(np.cos(phase)) * np.cos(phase) - 2.86 * np.sin(phase)
+    smooth = lowpass(t, signal + 0.5 * np.sin(37 * phase), 10.0 / 5.0)
+    error = np.abs(smooth - signal) / np.max(np.abs(signal))
+    assert error[t > 15.0].max() < 0.005
+    assert error[(t > 5.0) & (t < 15.0)].max() < 0.005
+    assert lowpass(t[:20], signal[:20], 2.0) is None  # too few samples
+    assert lowpass(t, signal, 1e6) is None  # above the Nyquist frequency

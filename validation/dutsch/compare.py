@@ -19,7 +19,13 @@ Each D/dx runs `cases/dutsch_kc5_re100.toml` with `--set numerics.spacing=1/(D/d
 - the Morison coefficients of the in-line force, C_d = 2.10 within 10 % and C_i = 1.45 within
   5 % (Dütsch et al. 1998, as tabulated by the OpenAccel validation case VC022; C_i without
   the Froude-Krylov part, i.e. C_m = C_i + 1 = 2.45), by least squares and by the Fourier
-  averages over the whole periods after the third.
+  averages over the whole periods after the third;
+- the in-line force history over those periods against the Morison history of Dütsch et al.'s
+  coefficients, C_x = -C_d |u*| u* - C_i (pi^2/KC) a*: Dütsch et al. publish the force of a cycle
+  (their figure 10) and these coefficients as its summary; no digitisation of the figure is
+  available here, so the reconstruction stands in for it. The RMS difference of the SPH force
+  (raw, and low-passed at 10 f_osc) relative to the RMS of the reference is recorded, with no
+  tolerance of its own: the coefficients carry the tolerances.
 
 The numbers go to `results.json` and `results.md`, and the figures of the finest run to
 `figures/`.
@@ -32,7 +38,11 @@ import json
 import shutil
 from pathlib import Path
 
+import numpy as np
+
 from sphdfib import load_case, open_run
+from sphdfib.post.coefficients import whole_cycles
+from sphdfib.post.plots import lowpass
 from sphdfib.post.report import post_process
 from sphdfib.sweep import run_or_reuse
 
@@ -43,8 +53,9 @@ CASE = ROOT / "cases" / "dutsch_kc5_re100.toml"
 #: Morison coefficients of Dütsch et al. (1998) at KC = 5, Re = 100, and the tolerances of the issue
 REFERENCE = {"cd": 2.10, "ci": 1.45}
 TOLERANCE = {"cd": 0.10, "ci": 0.05}
-FIGURES = ("dutsch_profiles", "forces_cylinder", "phases_cylinder")
+FIGURES = ("dutsch_profiles", "forces_cylinder", "phases_cylinder", "force_history")
 #: the oscillation period KC D / U_m of the case (KC = 5, D = 1, U_m = 1)
+KC = 5.0
 PERIOD = 5.0
 
 
@@ -94,6 +105,9 @@ def evaluate(out: Path, res: int, data_dir: Path, overrides: list[str]) -> dict:
             err = value / REFERENCE[key] - 1.0
             coeffs[f"{key}_{method}"] = {"value": value, "error": err, "pass": abs(err) <= TOLERANCE[key]}
     case = open_run(out).case
+    ts = open_run(out).timeseries()
+    history = force_history(ts["t"], ts["cylinder_Cx"])
+    plot_force_history(history, out / "figures" / "force_history.png", res)
     return {
         "d_over_dx": res, "h_over_dx": case.numerics.h_over_dx, "overrides": overrides,
         "body_viscous_velocity": case.numerics.body_viscous_velocity, "body_eta": case.numerics.body_eta,
@@ -104,9 +118,69 @@ def evaluate(out: Path, res: int, data_dir: Path, overrides: list[str]) -> dict:
         "stations_total": len(stations), "station_rms_mean": sum(stations.values()) / max(1, len(stations)),
         "station_rms_max": max(stations.values(), default=float("nan")),
         "morison": coeffs, "fit_rms_residual": mor["fit_rms_residual"], "cx_rms": mor["cx_rms"],
+        "force_history": {k: v for k, v in history.items() if not isinstance(v, np.ndarray)},
         "pass": all(x < 0.1 for x in stations.values()) and bool(stations)
         and all(c["pass"] for c in coeffs.values()),
     }
+
+
+def morison_history(phase: np.ndarray, cd: float = REFERENCE["cd"], ci: float = REFERENCE["ci"],
+                    kc: float = KC) -> np.ndarray:
+    """C_x = -C_d |u*| u* - C_i (pi^2/KC) a* of the Dütsch motion, u* = -cos(phase), a* = sin(phase)."""
+    u = -np.cos(phase)
+    return -cd * np.abs(u) * u - ci * (np.pi**2 / kc) * np.sin(phase)
+
+
+def force_history(t: np.ndarray, cx: np.ndarray, period: float = PERIOD) -> dict:
+    """The in-line force over the whole periods after the third against the Morison history of
+    the reference coefficients: RMS differences relative to the reference's RMS, raw and
+    low-passed at 10 f_osc (zero-phase), and the peak ratio of the last period."""
+    t, cx = np.asarray(t, dtype=float), np.asarray(cx, dtype=float)
+    mask = whole_cycles(t, period, 3.0)
+    phase = 2.0 * np.pi * t / period
+    ref = morison_history(phase)
+    smooth = lowpass(t, cx, 10.0 / period)
+    if smooth is None:
+        raise ValueError("the force record is too short or too coarse for the 10 f_osc low-pass")
+    ref_rms = float(np.sqrt(np.mean(ref[mask] ** 2)))
+    last = mask & (t >= t[mask][-1] - period - 1e-12)
+    return {
+        "periods": int(round((t[mask][-1] - t[mask][0]) / period)),
+        "reference_rms": ref_rms,
+        "rms_difference_raw": float(np.sqrt(np.mean((cx[mask] - ref[mask]) ** 2))) / ref_rms,
+        "rms_difference_lowpass": float(np.sqrt(np.mean((smooth[mask] - ref[mask]) ** 2))) / ref_rms,
+        "peak_ratio_lowpass": float(np.max(np.abs(smooth[last])) / np.max(np.abs(ref[last]))),
+        "t": t[last], "phase": (np.degrees(phase[last]) % 360.0), "raw": cx[last], "lowpass": smooth[last],
+        "reference": ref[last],
+    }
+
+
+def plot_force_history(h: dict, path: Path, res: int) -> Path:
+    """The last analysed period of C_x against the reference Morison history, over the phase."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    order = np.argsort(h["phase"])
+    fig, ax = plt.subplots(figsize=(7.0, 4.0), constrained_layout=True)
+    ph = h["phase"][order]
+    ax.plot(ph, h["raw"][order], lw=0.5, color="C0", alpha=0.35, label="SPH-DFIB, raw")
+    ax.plot(ph, h["lowpass"][order], lw=1.6, color="C0", label="SPH-DFIB, low-pass 10 f_osc (zero-phase)")
+    ax.plot(ph, h["reference"][order], "k--", lw=1.4,
+            label=f"Morison, Dütsch et al. (1998): C_d = {REFERENCE['cd']}, C_i = {REFERENCE['ci']}")
+    ax.set_xlim(0, 360)
+    ax.set_xticks(range(0, 361, 45))
+    ax.set_xlabel("phase (deg), x_b = x_0 - A sin(phase)")
+    ax.set_ylabel("C_x = F_x / (0.5 rho0 U_m^2 D)")
+    ax.set_title(f"In-line force, KC = {KC:g}, Re = 100, D/dx = {res}, t = {h['t'][0]:.4g}-{h['t'][-1]:.4g}: "
+                 f"RMS difference {100 * h['rms_difference_lowpass']:.1f} % (low-pass)", fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
 
 
 def results_table(results: dict) -> str:

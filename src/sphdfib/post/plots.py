@@ -294,7 +294,11 @@ def plot_hydrostatic_pressure(y, p, depth: float, g: float, path: str | Path, ca
 
 def lowpass(t: np.ndarray, y: np.ndarray, cutoff: float) -> np.ndarray | None:
     """Zero-phase 4th-order Butterworth low-pass of a uniformly sampled signal (None if it cannot
-    be applied: too few samples, or a cutoff above the Nyquist frequency)."""
+    be applied: too few samples, or a cutoff above the Nyquist frequency).
+
+    The ends are padded by odd extension over three periods of the cutoff (scipy's default pads
+    15 samples): with the short pad the filter's start-up transient lands on the last samples,
+    which are the last period that the force figures and fits look at."""
     from scipy.signal import butter, filtfilt
 
     t = np.asarray(t, dtype=float)
@@ -304,7 +308,8 @@ def lowpass(t: np.ndarray, y: np.ndarray, cutoff: float) -> np.ndarray | None:
     if not 0.0 < cutoff < 0.45 * fs:
         return None
     b, a = butter(4, cutoff / (0.5 * fs))
-    return filtfilt(b, a, np.asarray(y, dtype=float))
+    pad = min(t.size - 1, max(15, int(round(3.0 * fs / cutoff))))
+    return filtfilt(b, a, np.asarray(y, dtype=float), padlen=pad)
 
 
 def plot_force_history(ts: dict[str, np.ndarray], body: str, path: str | Path, case_name: str, *,
