@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -192,6 +193,14 @@ def test_smoothed_eta_follows_the_signed_distance_of_the_moving_body():
     ({"shape": "circle", "diameter": 1.0, "centre": [9.0, 4.0]}, {"domain": {"periodic_x": False}}, "leaves the domain"),
     ({"shape": "circle", "diameter": 1.0, "centre": [4.0, 4.0], "motion": {"type": "harmonic", "kc": 30.0}},
      {"domain": {"periodic_x": False}, "walls": {"left": {}, "right": {}}, "time": {"end": 40.0}}, "overlaps a wall"),
+    # the same motion over 200 periods (T = 30): 401 evenly spaced instants would all fall where
+    # the displacement is zero
+    ({"shape": "circle", "diameter": 1.0, "centre": [4.0, 4.0], "motion": {"type": "harmonic", "kc": 30.0}},
+     {"domain": {"periodic_x": False}, "walls": {"left": {}, "right": {}}, "time": {"end": 6000.0}}, "overlaps a wall"),
+    # a tow into the right wall
+    ({"shape": "circle", "diameter": 1.0, "centre": [4.0, 4.0], "motion": {"type": "towing", "velocity": [1.0, 0.0]}},
+     {"domain": {"periodic_x": False}, "walls": {"left": {}, "right": {}}, "time": {"end": 20.0}}, "overlaps a wall"),
+    ({"shape": "polygon", "vertices": [[0.0, 0.0], [0.3, 0.0], [0.0, 0.3]], "centre": [4.0, 4.0]}, {}, "at least 8"),
     ({"shape": "circle", "diameter": 1.0, "centre": [4.0, 4.0], "motion": {"type": "harmonic"}}, {}, "motion.kc"),
     ({"shape": "circle", "diameter": 1.0, "centre": [4.0, 4.0], "motion": {"type": "tabulated", "file": "nope.csv"}},
      {}, "does not exist"),
@@ -199,6 +208,55 @@ def test_smoothed_eta_follows_the_signed_distance_of_the_moving_body():
 def test_bad_bodies_are_rejected_before_compute(body, sections, message):
     with pytest.raises(CaseError, match=message):
         build_particles(_case(body, **sections))
+
+
+def test_bodies_that_collide_only_during_their_motion_are_rejected_however_long_the_run():
+    """b oscillates in-line towards a fixed a: clear at t = 0, they meet at a quarter period. At
+    end = 3000 (200 periods of T = 15) 401 evenly spaced instants would fall every half period,
+    where b passes its centre, and miss the collision."""
+    for end in (10.0, 3000.0):
+        data = {k: dict(v) for k, v in BOX.items()}
+        data["time"] = {"end": end}
+        data["bodies"] = {"a": {"shape": "circle", "diameter": 1.0, "centre": [2.0, 4.0]},
+                          "b": {"shape": "circle", "diameter": 1.0, "centre": [5.0, 4.0],
+                                "motion": {"type": "harmonic", "kc": 15.0}}}
+        with pytest.raises(CaseError, match="bodies.a and bodies.b overlap"):
+            build_particles(parse_case(data))
+
+
+def test_placement_samples_follow_the_fastest_body():
+    from sphdfib.geometry import build_bodies, placement_times
+
+    case = _case({"shape": "circle", "diameter": 1.0, "centre": [4.0, 4.0],
+                  "motion": {"type": "harmonic", "kc": 5.0}}, time={"end": 500.0})
+    times = placement_times(case, build_bodies(case))
+    assert times[-1] == pytest.approx(5.0)  # one period: the path repeats
+    assert np.diff(times).max() * 1.0 <= 0.5 * case.dx + 1e-12  # U_m = 1: at most dx/2 per sample
+    fixed = _case(time={"end": 500.0})
+    assert placement_times(fixed, build_bodies(fixed)).size == 1
+
+
+def test_relative_motion_file_is_found_from_the_case_file_wherever_it_runs(tmp_path, monkeypatch):
+    """motion.csv next to the case file: the case loads from another working directory, and the
+    path it stores (the run directory's case.toml) is absolute."""
+    from sphdfib.case import load_case
+
+    folder = tmp_path / "study"
+    folder.mkdir()
+    t = np.linspace(0.0, 1.0, 11)
+    np.savetxt(folder / "motion.csv", np.column_stack([t, 0.1 * t, 0 * t]), delimiter=",", header="t,x,y",
+               comments="")
+    (folder / "case.toml").write_text(
+        '[domain]\nlength = 8.0\nheight = 8.0\nperiodic_x = true\nperiodic_y = true\n'
+        '[fluid]\nreynolds = 100.0\n[numerics]\nspacing = 0.1\nh_over_dx = 1.5\n[time]\nend = 0.3\n'
+        '[bodies.cyl]\nshape = "circle"\ndiameter = 1.0\ncentre = [4.0, 4.0]\n'
+        '[bodies.cyl.motion]\ntype = "tabulated"\nfile = "motion.csv"\n')
+    monkeypatch.chdir(tmp_path)
+    case = load_case("study/case.toml")
+    assert Path(case.bodies["cyl"].motion.file) == (folder / "motion.csv").resolve()
+    build_particles(case)  # finds the file
+    again = parse_case(__import__("tomllib").loads(case.to_toml()))
+    assert again.bodies["cyl"].motion.file == case.bodies["cyl"].motion.file
 
 
 def test_overlapping_bodies_are_rejected():

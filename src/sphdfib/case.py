@@ -418,8 +418,13 @@ class Case(_Model):
                 raise ValueError(f"domain.periodic_{name}: the periodic length must be a whole number of "
                                  f"numerics.spacing ({length:g} / {dx:g} = {length / dx:g})")
         for name, b in self.bodies.items():
-            size = b.diameter if b.shape == "circle" else (min(b.width, b.height) if b.shape == "rectangle" else None)
-            if size is not None and size < 8 * dx:
+            if b.shape == "polygon":
+                from .bodies import Polygon
+
+                size = Polygon(tuple(tuple(v) for v in b.vertices)).size  # twice the inscribed radius
+            else:
+                size = b.diameter if b.shape == "circle" else min(b.width, b.height)
+            if size < 8 * dx:
                 raise ValueError(f"bodies.{name}: the body is {size / dx:.3g} particle spacings across; at least 8 "
                                  f"are needed (refine numerics.spacing to <= {size / 8:g})")
         for name, pr in self.probes.items():
@@ -627,8 +632,15 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any
 
 
 def load_case(path: str | Path, overrides: list[str] | None = None) -> Case:
-    """Read, override and validate a case file."""
+    """Read, override and validate a case file.
+
+    A relative motion file is taken relative to the case file and stored as an absolute path, so
+    that the run directory's case.toml names it wherever a resume or a post-processing runs."""
     data = apply_overrides(read_toml(path), overrides or [])
+    for body in (data.get("bodies") or {}).values():
+        motion = body.get("motion") if isinstance(body, dict) else None
+        if isinstance(motion, dict) and isinstance(motion.get("file"), str) and not Path(motion["file"]).is_absolute():
+            motion["file"] = str((Path(path).resolve().parent / motion["file"]).resolve())
     return parse_case(data, str(path))
 
 

@@ -232,12 +232,12 @@ def build_bodies(case: Case, case_dir: str | None = None) -> list[Body]:
 def check_body_placement(case: Case, bodies: list[Body]) -> None:
     """A body must stay inside the fluid box, off the walls and off other bodies for its motion.
 
-    Checked on the body's bounding circle at 400 instants over the run (or one period of a
-    harmonic motion), with a clearance of one kernel support to walls and between bodies.
+    Checked on the body's bounding circle, with a clearance of one kernel support to walls and
+    between bodies, at instants close enough that no body moves more than dx/2 between two of
+    them (`placement_times`).
     """
     d, support = case.domain, 2.0 * case.h
-    t_end = case.time.end
-    times = np.linspace(0.0, t_end, 401)
+    times = placement_times(case, bodies)
     walls = case.walls.present()
     track = {}
     for b in bodies:
@@ -278,6 +278,30 @@ def check_body_placement(case: Case, bodies: list[Body]) -> None:
             if gap.min() < support:
                 raise CaseError(f"bodies.{a} and bodies.{b} overlap or come closer than 2h = {support:g} "
                                 f"at t = {float(times[np.argmin(gap)]):.4g}")
+
+
+#: the most instants the placement check samples (a body faster than dx/2 per sample beyond this
+#: is checked at this many)
+MAX_PLACEMENT_SAMPLES = 200_001
+
+
+def placement_times(case: Case, bodies: list[Body]) -> np.ndarray:
+    """Instants at which body placement is checked: over the run, or over one period when every
+    moving body oscillates harmonically (the path then repeats exactly), spaced so that no body
+    moves more than dx/2 between two of them (at least 401)."""
+    t_end = case.time.end
+    moving = [b for b in bodies if not isinstance(b.motion, (Fixed, Rotation))]  # rotation: same bounding circle
+    if not moving:
+        return np.array([0.0])
+    window = t_end
+    if all(isinstance(b.motion, Harmonic) for b in moving):
+        periods = [b.motion.period for b in moving]
+        if max(periods) / min(periods) - 1.0 < 1e-12:  # one common period
+            window = min(t_end, periods[0])
+    coarse = np.linspace(0.0, window, 401)
+    speed = max(float(np.hypot(s.u, s.v)) for b in moving for s in (b.motion.state(float(t)) for t in coarse))
+    n = int(math.ceil(window * speed / (0.5 * case.dx))) + 1
+    return np.linspace(0.0, window, min(max(n, 401), MAX_PLACEMENT_SAMPLES))
 
 
 def cell_grid(case: Case) -> CellGrid:
