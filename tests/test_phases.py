@@ -44,3 +44,28 @@ def test_phases_need_a_harmonic_body():
         load_case(CASES / "cavity_re100.toml", ["output.particles_at_phases=[90.0]"])
     with pytest.raises(CaseError, match="output.phases_body"):
         load_case(CASES / "quickstart.toml", ['output.phases_body="other"'])
+
+
+def test_morison_fit_uses_the_force_along_the_motion(tmp_path):
+    """A transverse oscillation (direction [0, 1]): the Morison fit must take C_y. The run's
+    record is replaced by a synthetic one, C_y = -C_d |u*| u* - C_i (pi^2/KC) a* with C_d = 2,
+    C_i = 1.5 and C_x = 0, over four periods."""
+    import math
+
+    case = load_case(CASES / "quickstart.toml", ["numerics.spacing=0.125", "time.end=0.05",
+                                                "bodies.cylinder.motion.direction=[0.0, 1.0]"])
+    out = tmp_path / "run"
+    run_case(case, out, progress=False)
+    path = out / "timeseries.csv"
+    header = path.read_text().splitlines()[0].split(",")
+    t = np.arange(0.0, 20.0 + 1e-9, 0.01)
+    phase = 2 * math.pi * t / 5.0
+    u = -np.cos(phase)
+    cols = {k: np.zeros_like(t) for k in header}
+    cols["step"], cols["t"] = np.arange(t.size), t
+    cols["cylinder_Cy"] = -2.0 * np.abs(u) * u - 1.5 * (math.pi**2 / 5.0) * np.sin(phase)
+    np.savetxt(path, np.column_stack([cols[k] for k in header]), delimiter=",", header=",".join(header), comments="")
+    fit = post_process(out, figures=False)["details"]["bodies"]["cylinder"]["morison"]
+    assert fit["direction"] == [0.0, 1.0]
+    assert fit["cd_least_squares"] == pytest.approx(2.0, rel=1e-6)
+    assert fit["ci_least_squares"] == pytest.approx(1.5, rel=1e-6)

@@ -556,8 +556,12 @@ def _body_loads(ctx: _Context) -> None:
             um = m.max_velocity or case.fluid.reference_velocity
             period = m.kc * size / um
             entry.update({"kc": m.kc, "period": period})
+            # the in-line force is the component along the motion (C_x only for an x oscillation)
+            ex, ey = np.asarray(m.direction, dtype=float) / np.hypot(*m.direction)
+            inline = ex * np.asarray(ts[f"{name}_Cx"]) + ey * np.asarray(ts[f"{name}_Cy"])
             try:
-                entry["morison"] = morison(ts["t"], ts[f"{name}_Cx"], period, m.kc)
+                entry["morison"] = morison(ts["t"], inline, period, m.kc)
+                entry["morison"]["direction"] = [float(ex), float(ey)]
             except ValueError as exc:
                 ctx.notes.append(f"bodies.{name}: no Morison fit ({exc})")
             entry["spectra"] = _body_spectra(ctx, name, period)
