@@ -265,3 +265,59 @@ def test_overlapping_bodies_are_rejected():
                       "b": {"shape": "circle", "diameter": 1.0, "centre": [3.8, 4.0]}}
     with pytest.raises(CaseError, match="bodies.a and bodies.b overlap"):
         build_particles(parse_case(data))
+
+
+def test_a_user_motion_through_the_python_api_runs_like_the_same_law_from_the_case(tmp_path):
+    """The quick-start cylinder's harmonic law given as a UserMotion (position, velocity,
+    acceleration) through run(..., motions=): the loads are those of the case's own harmonic
+    motion, bit for bit; the run records the motion, refuses a resume without it, and a user
+    motion into a wall is refused before any compute."""
+    import json
+
+    from sphdfib.case import load_case
+    from sphdfib.geometry import build_bodies
+    from sphdfib.rundir import RunDirectoryError, open_run
+    from sphdfib.runner import run_case
+
+    cases = Path(__file__).resolve().parents[1] / "cases"
+    over = ["numerics.spacing=0.125", "time.end=0.1"]
+    harmonic = load_case(cases / "quickstart.toml", over)
+    law = build_bodies(harmonic)[0].motion
+
+    def position(t):
+        s = law.state(t)
+        return s.x, s.y, s.theta
+
+    def velocity(t):
+        s = law.state(t)
+        return s.u, s.v, s.omega
+
+    def acceleration(t):
+        s = law.state(t)
+        return s.ax, s.ay, s.alpha
+
+    user = UserMotion(position, velocity, acceleration)
+    fixed = load_case(cases / "quickstart.toml", over + ['bodies.cylinder.motion.type="fixed"',
+                                                         "output.particles_at_phases=[]"])
+    with pytest.raises(CaseError, match="numerics.max_expected_speed >= 2"):
+        run_case(fixed, tmp_path / "slow_sound", progress=False, motions={"cylinder": user})
+    # the sound speed of the harmonic case, c0 = 10 x 2 U_m
+    fixed = load_case(cases / "quickstart.toml", over + ['bodies.cylinder.motion.type="fixed"',
+                                                         "output.particles_at_phases=[]",
+                                                         "numerics.max_expected_speed=2.0"])
+    assert fixed.dt == harmonic.dt
+    run_case(harmonic, tmp_path / "case_law", progress=False)
+    run_case(fixed, tmp_path / "user_law", progress=False, motions={"cylinder": user})
+    a, b = open_run(tmp_path / "case_law").timeseries(), open_run(tmp_path / "user_law").timeseries()
+    for col in ("cylinder_Fx", "cylinder_Fy", "cylinder_x", "cylinder_u"):
+        np.testing.assert_array_equal(a[col], b[col], err_msg=col)
+    assert np.abs(b["cylinder_u"]).max() > 0.5  # it moved
+    prov = json.loads((tmp_path / "user_law" / "provenance.json").read_text())
+    assert "UserMotion(position=" in prov["user_motions"]["cylinder"]
+    with pytest.raises(RunDirectoryError, match="Python-API motions"):
+        run_case(fixed, tmp_path / "user_law", resume=True, progress=False)
+    with pytest.raises(CaseError, match="no body named 'other'"):
+        run_case(fixed, tmp_path / "x", progress=False, motions={"other": user})
+    into_wall = UserMotion(lambda t: (7.2 + 0.5 * t, 4.0, 0.0))  # the case's centre is (4, 4)
+    with pytest.raises(CaseError, match="overlaps a wall"):
+        run_case(fixed, tmp_path / "y", progress=False, motions={"cylinder": into_wall})

@@ -346,6 +346,12 @@ class UserMotion:
                  acceleration: Callable[[float], tuple[float, float, float]] | None = None, h: float = 1e-5):
         self.position, self.velocity, self.acceleration, self.h = position, velocity, acceleration, h
 
+    def __repr__(self) -> str:
+        def name(f):
+            return None if f is None else f"{getattr(f, '__module__', '?')}.{getattr(f, '__qualname__', repr(f))}"
+        return (f"UserMotion(position={name(self.position)}, velocity={name(self.velocity)}, "
+                f"acceleration={name(self.acceleration)})")
+
     def state(self, t: float) -> MotionState:
         p = np.asarray(self.position(t), dtype=float)
         h = self.h

@@ -224,9 +224,30 @@ def make_body(case: Case, name: str, spec: BodySpec, case_dir: str | None = None
         m.max_velocity or case.fluid.reference_velocity) if m.type == "harmonic" else case.fluid.reference_velocity)
 
 
-def build_bodies(case: Case, case_dir: str | None = None) -> list[Body]:
-    """Bodies of a case, in the order of the case file (the index stored in ParticleSet.body)."""
-    return [make_body(case, name, spec, case_dir) for name, spec in case.bodies.items()]
+def build_bodies(case: Case, case_dir: str | None = None, motions: dict | None = None) -> list[Body]:
+    """Bodies of a case, in the order of the case file (the index stored in ParticleSet.body).
+
+    ``motions`` (Python API only) maps a body name to any motion object with ``state(t)`` (for
+    example ``bodies.UserMotion``); it replaces the motion of that case entry, whose shape,
+    centre and angle stay those of the case."""
+    motions = dict(motions or {})
+    unknown = sorted(set(motions) - set(case.bodies))
+    if unknown:
+        raise CaseError(f"motions: no body named {', '.join(map(repr, unknown))} in the case "
+                        f"(bodies: {sorted(case.bodies)})")
+    for name, motion in motions.items():
+        if not callable(getattr(motion, "state", None)):
+            raise CaseError(f"motions[{name!r}]: {type(motion).__name__} has no state(t) method "
+                            "(use sphdfib.bodies.UserMotion(position, velocity, acceleration))")
+    out = []
+    for name, spec in case.bodies.items():
+        if name in motions:  # the case's own motion is not built (a motion file need not exist)
+            spec = spec.model_copy(update={"motion": spec.motion.model_copy(update={"type": "fixed", "file": None})})
+        body = make_body(case, name, spec, case_dir)
+        if name in motions:
+            body.motion = motions[name]
+        out.append(body)
+    return out
 
 
 def check_body_placement(case: Case, bodies: list[Body]) -> None:
@@ -244,6 +265,12 @@ def check_body_placement(case: Case, bodies: list[Body]) -> None:
         states = [b.motion.state(float(t)) for t in times]
         cx = np.array([s.x for s in states])
         cy = np.array([s.y for s in states])
+        speed = max(float(np.hypot(s.u, s.v)) for s in states)
+        if case.numerics.sound_speed is None and 2.0 * speed > case.expected_speed * (1.0 + 1e-9):
+            # the flow round a moving body reaches about twice its speed (method.md section 5)
+            raise CaseError(f"bodies.{b.name}: the body moves at up to {speed:.4g}, but the sound speed is set "
+                            f"for flow speeds up to {case.expected_speed:.4g}; set numerics.max_expected_speed "
+                            f">= {2.0 * speed:.4g} (twice the body speed) to keep the Mach number below 0.1")
         r = b.shape.bounding_radius
         track[b.name] = (cx, cy, r)
         for axis, lo, hi, periodic, lo_wall, hi_wall in (

@@ -53,10 +53,12 @@ def _now() -> str:
 class RunDirectory:
     """Writers of one run, attached to a Simulation as callbacks on schedules."""
 
-    def __init__(self, path: str | Path, case: Case, *, resume: bool = False, overwrite: bool = False):
+    def __init__(self, path: str | Path, case: Case, *, resume: bool = False, overwrite: bool = False,
+                 motions: dict | None = None):
         self.path = Path(path)
         self.case = case
         self.resume = resume
+        self.motions = dict(motions or {})
         if resume and overwrite:
             raise RunDirectoryError("--resume and --overwrite exclude each other")
         if self.path.exists() and not self.path.is_dir():
@@ -96,20 +98,29 @@ class RunDirectory:
             if differs:
                 raise RunDirectoryError(
                     f"{self.path}: the case differs from the one being resumed in {', '.join(differs)}")
+            try:
+                saved_motions = json.loads((self.path / "provenance.json").read_text()).get("user_motions") or {}
+            except (OSError, ValueError):
+                saved_motions = {}
+            if sorted(saved_motions) != sorted(self.motions):
+                raise RunDirectoryError(
+                    f"{self.path}: the run was made with Python-API motions for bodies {sorted(saved_motions)} "
+                    f"and is being resumed with them for {sorted(self.motions)}; pass the same motions= to resume")
             ckpt = latest_checkpoint(self.path / "checkpoints")
             if ckpt is None:
                 log.warning("no checkpoint in %s: restarting the run from t = 0", self.path)
                 resume_time = -1.0
-                sim = Simulation(case)
+                sim = Simulation(case, motions=self.motions)
             else:
                 arrays, meta = load_checkpoint(ckpt)
-                sim = Simulation(case, ParticleSet.from_state(arrays), t=meta["t"], step=meta["step"])
+                sim = Simulation(case, ParticleSet.from_state(arrays), t=meta["t"], step=meta["step"],
+                                 motions=self.motions)
                 sim.dt = meta["dt"]
                 sim.wall_seconds = meta.get("wall_seconds", 0.0)
                 sim.last_extremes = tuple(meta.get("last_extremes", (0.0, 0.0, 0.0)))
                 resume_time = sim.t
                 log.info("resuming %s from %s (step %d, t = %.6g)", self.path, ckpt.name, sim.step, sim.t)
-        sim = sim or Simulation(case)
+        sim = sim or Simulation(case, motions=self.motions)
         atomic_write_text(self.path / "case.toml", case.to_toml())
         self.provenance = {
             "sphdfib_version": __version__, "git_commit": _git_commit(),
@@ -119,6 +130,8 @@ class RunDirectory:
             "particle_counts": {"fluid": sim.ps.count(0), "wall": sim.ps.count(1), "body": sim.ps.count(2)},
             "resumed_from_step": sim.step if resume_time is not None and resume_time >= 0 else None,
         }
+        if self.motions:  # not in case.toml: the run cannot be reproduced from the case file alone
+            self.provenance["user_motions"] = {k: repr(v) for k, v in self.motions.items()}
         self._write_provenance(sim)
         resume_arg = resume_time if (resume_time is not None and resume_time >= 0) else None
         if resume_time is not None and resume_time < 0:

@@ -87,14 +87,18 @@ def _record_throughput(case: Case, sim) -> None:
 
 
 def run_case(case: Case, out: str | Path, *, resume: bool = False, overwrite: bool = False,
-             progress: bool | None = None) -> RunResult:
+             progress: bool | None = None, motions: dict | None = None) -> RunResult:
     """Run ``case`` into the run directory ``out``.
+
+    ``motions`` maps body names to motion objects (``sphdfib.bodies.UserMotion``: any law of
+    time) that replace those bodies' case motions; provenance.json names them, and a resume must
+    pass the same ones.
 
     Raises RunDirectoryError before any compute if the directory cannot be used,
     SimulationDiverged (after writing a checkpoint and a snapshot) if the run goes unstable, and
     RunInterrupted on SIGINT/SIGTERM (after writing a checkpoint).
     """
-    rd = RunDirectory(out, case, resume=resume, overwrite=overwrite)
+    rd = RunDirectory(out, case, resume=resume, overwrite=overwrite, motions=motions)
     sim = rd.start()
     show_bar = sys.stderr.isatty() if progress is None else progress
     prog = _Progress(sim, case.output.log_every, show_bar)

@@ -118,9 +118,12 @@ def fluid_limits(case: Case) -> tuple[float, float, float, float, tuple[str, str
 class Simulation:
     """Time loop of one case: ``Simulation(case).run()``."""
 
-    def __init__(self, case: Case, particles: ParticleSet | None = None, t: float = 0.0, step: int = 0):
+    def __init__(self, case: Case, particles: ParticleSet | None = None, t: float = 0.0, step: int = 0,
+                 motions: dict | None = None):
+        """``motions`` (optional) maps body names to motion objects that replace the case's motion
+        of those bodies: any law of time through ``sphdfib.bodies.UserMotion``."""
         self.case = case
-        bodies = build_bodies(case)
+        bodies = build_bodies(case, motions=motions)
         self.ps = particles if particles is not None else build_particles(case, bodies)
         release_free_memory()
         self.scheme = DeltaSPHScheme(case, bodies=bodies)
