@@ -321,3 +321,45 @@ def test_a_user_motion_through_the_python_api_runs_like_the_same_law_from_the_ca
     into_wall = UserMotion(lambda t: (7.2 + 0.5 * t, 4.0, 0.0))  # the case's centre is (4, 4)
     with pytest.raises(CaseError, match="overlaps a wall"):
         run_case(fixed, tmp_path / "y", progress=False, motions={"cylinder": into_wall})
+
+
+def test_several_bodies_of_every_shape_and_motion_in_one_run(tmp_path):
+    """A rotating circle, a rectangle oscillating transversely and a triangle on a tabulated path,
+    in one periodic box: the fluid's momentum balances the sum of the three virtual forces to
+    round-off every step, each body is loaded, the moving ones along their motion, and the
+    rotor's moment opposes its rotation."""
+    t = np.linspace(0.0, 1.0, 21)
+    np.savetxt(tmp_path / "wedge.csv", np.column_stack([t, 0.3 * t**2, 0.0 * t, 0.5 * t]), delimiter=",",
+               header="t,x,y,theta", comments="")
+    data = {k: dict(v) for k, v in BOX.items()}
+    data["numerics"] = {**data["numerics"], "viscous_correction": 0.0, "max_expected_speed": 2.0}
+    data["bodies"] = {
+        "rotor": {"shape": "circle", "diameter": 1.0, "centre": [2.0, 4.0],
+                  "motion": {"type": "rotation", "omega": 2.0, "ramp_time": 0.05}},
+        "plate": {"shape": "rectangle", "width": 1.2, "height": 0.8, "centre": [5.5, 2.0],
+                  "motion": {"type": "harmonic", "kc": 2.0, "direction": [0.0, 1.0]}},
+        "wedge": {"shape": "polygon", "vertices": [[-0.8, -0.6], [1.0, -0.6], [-0.8, 1.0]], "centre": [5.5, 5.5],
+                  "motion": {"type": "tabulated", "file": str(tmp_path / "wedge.csv")}},
+    }
+    sim = Simulation(parse_case(data))
+    assert [b.name for b in sim.scheme.bodies] == ["rotor", "plate", "wedge"]
+    worst, peak = 0.0, np.zeros((3, 3))
+    for _ in range(80):
+        ps = sim.ps
+        p0 = np.array([np.sum(ps.mass * ps.u), np.sum(ps.mass * ps.v)])
+        sim.advance()
+        ps = sim.ps
+        p1 = np.array([np.sum(ps.mass * ps.u), np.sum(ps.mass * ps.v)])
+        virtual = sum(np.array([ld.fx_virtual, ld.fy_virtual]) for ld in sim.scheme.loads)
+        scale = max(np.abs(virtual).max(), max(abs(ld.fx_virtual) + abs(ld.fy_virtual) for ld in sim.scheme.loads))
+        worst = max(worst, np.abs((p1 - p0) / sim.dt + virtual).max() / scale)
+        for i, ld in enumerate(sim.scheme.loads):
+            peak[i] = np.maximum(peak[i], np.abs([ld.fx, ld.fy, ld.moment]))
+    assert worst < 1e-9
+    rotor, plate, wedge = sim.scheme.loads
+    assert rotor.moment < 0.0  # omega = +2: the fluid resists the rotation
+    assert peak[0, 2] > 1e-3
+    assert peak[1, 1] > 10 * peak[1, 0]  # the transverse plate is loaded along y
+    assert peak[2, 0] > 1e-3 and peak[2, 2] > 1e-4  # the wedge translates in x and turns
+    st = sim.scheme.bodies[2].motion.state(sim.t)
+    assert st.x == pytest.approx(5.5 + 0.3 * sim.t**2, rel=1e-9) and st.theta == pytest.approx(0.5 * sim.t)
