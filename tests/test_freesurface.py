@@ -311,3 +311,19 @@ def test_tank_sizes_a_rectangle_by_its_smaller_side_and_rounds_the_depth():
     # the still level is whole rows of spacing: 6.01 -> 6.0, and the body hangs from it
     assert case.water_depth == pytest.approx(6.0)
     assert case.bodies["cylinder"].centre[1] == pytest.approx(6.0 - 1.0 * 0.5 - 0.5)
+
+
+def test_free_surface_checks_without_a_tank_section():
+    """The same refusals for a case that sets its domain and damping zones by hand ([domain]
+    fill_height, [damping]) instead of through [tank]."""
+    from sphdfib.case import read_toml
+
+    data = read_toml(CASES / "hydrostatic_tank.toml")
+    data["bodies"] = {"cyl": {"shape": "circle", "diameter": 0.25, "centre": [0.5, 0.9]}}
+    with pytest.raises(CaseError, match="bodies.cyl: the body rises above the free surface"):
+        build_particles(parse_case(data))
+    data["bodies"]["cyl"]["centre"] = [0.5, 0.5]
+    build_particles(parse_case(data))  # submerged: accepted
+    data["damping"] = {"left": 0.6, "right": 0.5}
+    with pytest.raises(CaseError, match="the tank is shorter than its damping zones"):
+        parse_case(data)
