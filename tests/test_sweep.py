@@ -104,6 +104,7 @@ def test_unreachable_scheduler_is_a_clear_error(tmp_path):
     path = sweep_file(tmp_path, '"fluid.reynolds" = [10.0]')
     res = runner.invoke(app, ["sweep", str(path), "--out", str(tmp_path / "o"), "--scheduler", "tcp://127.0.0.1:9"])
     assert res.exit_code == 2 and "unreachable" in res.output and "Traceback" not in res.output
+    assert not (tmp_path / "o").exists()  # refused before anything was written
     res = runner.invoke(app, ["sweep", str(path), "--out", str(tmp_path / "o"), "--scheduler", "not an address"])
     assert res.exit_code == 2 and "expected an address" in res.output
 

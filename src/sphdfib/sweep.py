@@ -539,6 +539,8 @@ def run_sweep(sweep: Sweep, out: str | Path, *, scheduler: str | None = None, wo
     system), and should run one task each (``dask worker --nthreads 1``): every point is a
     numba-parallel run of its own."""
     selected = select_points(sweep, only)
+    # an unreachable scheduler is an error before anything is written, whether or not points remain
+    client, cluster = connect(scheduler, 0, 0) if scheduler else (None, None)
     root = Path(out).resolve()
     root.mkdir(parents=True, exist_ok=True)
     (root / "runs").mkdir(exist_ok=True)
@@ -572,7 +574,8 @@ def run_sweep(sweep: Sweep, out: str | Path, *, scheduler: str | None = None, wo
     if todo:
         if costs:
             todo.sort(key=lambda p: -costs.get(p.name, 0.0))
-        client, cluster = connect(scheduler, workers, threads)  # an unreachable scheduler fails here
+        if client is None:
+            client, cluster = connect(None, workers, threads)
         try:
             warm_numba_cache(todo[0].case)  # the local workers then load the step from the cache
             token = uuid.uuid4().hex[:8]  # fresh task keys: never attach to tasks of an earlier call
@@ -597,6 +600,8 @@ def run_sweep(sweep: Sweep, out: str | Path, *, scheduler: str | None = None, wo
             client.close()
             if cluster is not None:
                 cluster.close()
+    elif client is not None:
+        client.close()
     atomic_write_text(status_path, json.dumps(status, indent=2, default=str) + "\n")
     try:
         aggregate(sweep, root)
