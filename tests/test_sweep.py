@@ -233,10 +233,22 @@ def test_sweep_records_failures_aggregates_and_reruns_only_what_is_missing(tmp_p
     assert all((out / "runs" / k / "timeseries.csv").stat().st_mtime_ns == mtimes[k] for k in done | bad)
     # a run directory that holds another case is never overwritten: the point is refused
     changed = sweep_file(tmp_path, '"fluid.reynolds" = [10.0, 20.0]\n"numerics.max_density_error" = [0.5, 1e-9]',
-                         TINY_SET.replace('"time.end" = 0.3', '"time.end" = 0.4'))
+                         TINY_SET.replace('"walls.top.ramp_time" = 0.1', '"walls.top.ramp_time" = 0.2'))
     res = runner.invoke(app, ["sweep", str(changed), "--out", str(out), "--workers", "2"])
     assert res.exit_code == 3 and "holds a run of a different case" in res.output
     assert all((out / "runs" / k / "timeseries.csv").stat().st_mtime_ns == mtimes[k] for k in done | bad)
+    # a later end time and nothing else: the finished points are extended from their final
+    # checkpoints; a diverged point cannot be, and says so
+    longer = sweep_file(tmp_path, '"fluid.reynolds" = [10.0, 20.0]\n"numerics.max_density_error" = [0.5, 1e-9]',
+                        TINY_SET.replace('"time.end" = 0.3', '"time.end" = 0.4'))
+    res = runner.invoke(app, ["sweep", str(longer), "--out", str(out), "--workers", "2", "--threads-per-worker", "1"])
+    assert res.exit_code == 3 and "cannot be extended" in res.output
+    status = json.loads((out / "status.json").read_text())
+    assert {k for k, v in status.items() if v.get("action") == "extended"} == done
+    for k in done:
+        prov = json.loads((out / "runs" / k / "provenance.json").read_text())
+        assert prov["status"] == "finished" and prov["t"] == pytest.approx(0.4, abs=0.01)
+    assert all((out / "runs" / k / "timeseries.csv").stat().st_mtime_ns == mtimes[k] for k in bad)
 
 
 def test_worker_killed_mid_run_is_resumed_from_its_checkpoint(tmp_path):

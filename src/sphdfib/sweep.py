@@ -354,10 +354,13 @@ def point_state(run_dir: Path, case: Case) -> tuple[str, str | None]:
     if not (run_dir / "case.toml").is_file():
         return "new", None
     diffs = saved_case_differs(run_dir, case)
-    if diffs == ["time"] and run_status(run_dir) != "diverged":
+    if diffs == ["time"]:
         saved = _saved_case(run_dir)
         later = saved.time.model_copy(update={"end": case.time.end, "max_steps": case.time.max_steps})
         if later == case.time and case.time.end > saved.time.end:
+            if run_status(run_dir) == "diverged":
+                return "stale", (f"{run_dir} holds a run of this case that diverged before t = {saved.time.end:g}: "
+                                 f"it cannot be extended to time.end = {case.time.end:g}; remove it to run again")
             return ("extend" if run_status(run_dir) == "finished" else "resume"), None
     if diffs:
         return "stale", (f"{run_dir} holds a run of a different case (sections {', '.join(diffs)}); "
