@@ -56,6 +56,24 @@ def test_rectangle_and_polygon_fill_and_signed_distance():
     np.testing.assert_allclose(circ.signed_distance(np.array([0.0, 1.0]), np.array([0.0, 0.0])), [-0.5, 0.5])
 
 
+@pytest.mark.parametrize("vertices", [((0.0, 0.0), (1.0, 0.0), (0.0, 1.0)),
+                                      ((0.0, 0.0), (2.0, 0.0), (2.0, 2.0), (1.0, 2.0), (1.0, 1.0), (0.0, 1.0))])
+def test_polygon_layers_conform_to_every_edge_and_keep_the_area(vertices):
+    """The outermost forced particles sit dx/2 inside every edge, the slanted hypotenuse and the
+    L's re-entrant corner included (a lattice cut by the boundary leaves them anywhere in 0..dx),
+    the volumes are about dx^2, and they sum to the area."""
+    poly, dx = Polygon(vertices), 0.05
+    x, y, vol = poly.fill(dx)
+    depth = -poly.signed_distance(x, y)
+    assert vol.sum() == pytest.approx(poly.area, rel=1e-12)
+    assert depth.min() == pytest.approx(0.5 * dx, rel=1e-9)
+    assert np.all(vol > 0.9 * dx * dx) and np.all(vol < 1.1 * dx * dx)
+    # every layer k sits (k + 1/2) dx deep (the arcs round a re-entrant corner are polygons of 32
+    # segments a quarter: 0.3 % of dx), except the last, central particles
+    layer = np.round(depth / dx - 0.5)
+    assert np.mean(np.abs(depth / dx - 0.5 - layer) < 0.005) > 0.97
+
+
 # ------------------------------------------------------------------ motions
 def _numerical_derivatives(motion, t, h=1e-5):
     s0, sp, sm = motion.state(t), motion.state(t + h), motion.state(t - h)

@@ -171,15 +171,45 @@ class Polygon:
         return np.where(inside, -d, d).reshape(np.shape(x))
 
     def fill(self, dx: float):
-        """Lattice points inside the polygon, with volumes scaled so they sum to its area."""
-        v = self._v
-        lo, hi = v.min(0), v.max(0)
-        xs = np.arange(lo[0] + 0.5 * dx, hi[0], dx)
-        ys = np.arange(lo[1] + 0.5 * dx, hi[1], dx)
-        gx, gy = (a.ravel() for a in np.meshgrid(xs, ys))
-        keep = self.signed_distance(gx, gy) < 0.0
-        gx, gy = gx[keep], gy[keep]
-        return gx, gy, np.full(gx.size, self.area / max(gx.size, 1))
+        """Body-conforming layers, as the rings of a circle (method.md section 6): layer k is the
+        band between the inward offsets of the boundary by k dx and (k + 1) dx (shapely's buffer:
+        the level sets of the signed distance), its particles are spaced about dx along the mid
+        offset (k + 1/2) dx,
+        and they share the band's area. The outermost particles therefore sit dx/2 inside every
+        edge, slanted ones included, and the volumes sum to the polygon's area exactly (the bands
+        telescope). Where the mid offset vanishes, the rest of the area goes to one particle at its
+        representative point."""
+        import shapely
+
+        poly = shapely.Polygon(self._v)
+        if not poly.is_valid:
+            raise ValueError("the polygon's edges cross each other")
+
+        def inward(d: float):
+            # the level set {signed distance = -d}: sharp at convex corners, arcs round re-entrant ones
+            return poly if d == 0.0 else poly.buffer(-d, quad_segs=32)
+
+        xs, ys, vols = [], [], []
+        k, outer = 0, poly
+        while not outer.is_empty and outer.area > 0.0:
+            inner = inward((k + 1) * dx)
+            band = outer.area - (0.0 if inner.is_empty else inner.area)
+            mid = inward((k + 0.5) * dx)
+            rings = [] if mid.is_empty else [r for g in getattr(mid, "geoms", [mid])
+                                             for r in (g.exterior, *g.interiors)]
+            length = sum(r.length for r in rings)
+            if length <= 0.0:  # the band has no mid line: its area at one point inside it
+                c = outer.representative_point()
+                xs.append([c.x]), ys.append([c.y]), vols.append([band])
+            else:
+                for r in rings:
+                    n = max(1, int(round(r.length / dx)))
+                    pts = [r.interpolate((j + 0.5) * r.length / n) for j in range(n)]
+                    xs.append([q.x for q in pts]), ys.append([q.y for q in pts])
+                    vols.append(np.full(n, band * r.length / length / n))
+            k, outer = k + 1, inner
+        return (np.concatenate(xs).astype(float), np.concatenate(ys).astype(float),
+                np.concatenate(vols).astype(float))
 
 
 # --------------------------------------------------------------------------- motions
