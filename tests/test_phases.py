@@ -37,6 +37,17 @@ def test_snapshots_at_phases_and_their_figure(tmp_path):
     assert [p["phase"] for p in panels] == [90.0, 270.0]
     assert (out / "figures" / "phases_cylinder.png").is_file()
     assert abs(panels[0]["t"] - 6.25) <= case.dt * 1.0001
+    # the sweep map's panel of this run at 270 deg, in a window of 2 D round the body's path
+    from types import SimpleNamespace
+
+    from sphdfib.post.sweep_plots import _map_view
+
+    index, bounds, label = _map_view(open_run(out), case, SimpleNamespace(map_phase=270.0, map_window=2.0))
+    assert abs(times[index] - 3.75) <= case.dt * 1.0001 and label == "t/T = 0.75"
+    amplitude = 5.0 / (2 * np.pi)  # KC D / (2 pi)
+    np.testing.assert_allclose(bounds, [4.0 - amplitude - 2.0, 4.0 + amplitude + 2.0, 2.0, 6.0])
+    index, bounds, _ = _map_view(open_run(out), case, SimpleNamespace(map_phase=None, map_window=0.0))
+    assert index == -1 and bounds == (0.0, 8.0, 0.0, 8.0)  # the last snapshot, the whole tank
 
 
 def test_phases_need_a_harmonic_body():
