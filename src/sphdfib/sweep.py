@@ -309,10 +309,8 @@ def run_status(run_dir: Path) -> str | None:
 
 def saved_case_differs(run_dir: Path, case: Case) -> list[str]:
     """Fields in which the case saved in a run directory differs from ``case`` ([] if the same)."""
-    from .case import read_toml as _read
-
     try:
-        saved = parse_case(_read(run_dir / "case.toml"), str(run_dir / "case.toml"))
+        saved = _saved_case(run_dir)
     except (CaseError, OSError) as exc:
         return [f"unreadable case.toml ({exc})"]
     a, b = saved.model_dump(mode="json"), case.model_dump(mode="json")

@@ -41,7 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from sphdfib import load_case, open_run
-from sphdfib.post.coefficients import whole_cycles
+from sphdfib.post.coefficients import morison_model, whole_cycles
 from sphdfib.post.plots import lowpass
 from sphdfib.post.report import post_process
 from sphdfib.sweep import run_or_reuse
@@ -124,13 +124,6 @@ def evaluate(out: Path, res: int, data_dir: Path, overrides: list[str]) -> dict:
     }
 
 
-def morison_history(phase: np.ndarray, cd: float = REFERENCE["cd"], ci: float = REFERENCE["ci"],
-                    kc: float = KC) -> np.ndarray:
-    """C_x = -C_d |u*| u* - C_i (pi^2/KC) a* of the Dütsch motion, u* = -cos(phase), a* = sin(phase)."""
-    u = -np.cos(phase)
-    return -cd * np.abs(u) * u - ci * (np.pi**2 / kc) * np.sin(phase)
-
-
 def force_history(t: np.ndarray, cx: np.ndarray, period: float = PERIOD) -> dict:
     """The in-line force over the whole periods after the third against the Morison history of
     the reference coefficients: RMS differences relative to the reference's RMS, raw and
@@ -138,7 +131,7 @@ def force_history(t: np.ndarray, cx: np.ndarray, period: float = PERIOD) -> dict
     t, cx = np.asarray(t, dtype=float), np.asarray(cx, dtype=float)
     mask = whole_cycles(t, period, 3.0)
     phase = 2.0 * np.pi * t / period
-    ref = morison_history(phase)
+    ref = morison_model(phase, REFERENCE["cd"], REFERENCE["ci"], KC)
     smooth = lowpass(t, cx, 10.0 / period)
     if smooth is None:
         raise ValueError("the force record is too short or too coarse for the 10 f_osc low-pass")

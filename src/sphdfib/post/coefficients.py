@@ -31,6 +31,12 @@ def whole_cycles(t: np.ndarray, period: float, skip_periods: float = 3.0) -> np.
     return (t >= start - 1e-12) & (t <= end + 1e-12)
 
 
+def morison_model(phase: np.ndarray, cd: float, ci: float, kc: float) -> np.ndarray:
+    """C_x = -C_d |u*| u* - C_i (pi^2/KC) a* of the Dütsch motion, u* = -cos(phase), a* = sin(phase)."""
+    u = -np.cos(phase)
+    return -cd * np.abs(u) * u - ci * (math.pi**2 / kc) * np.sin(phase)
+
+
 def morison_least_squares(phase: np.ndarray, cx: np.ndarray, kc: float) -> tuple[float, float]:
     """(C_d, C_i) by least squares of C_x = -C_d |u*| u* - C_i (pi^2/KC) a*."""
     u = -np.cos(phase)
@@ -59,8 +65,7 @@ def morison(t: np.ndarray, cx: np.ndarray, period: float, kc: float, skip_period
     c = np.asarray(cx)[mask]
     cd_ls, ci_ls = morison_least_squares(phase, c, kc)
     cd_f, ci_f = morison_fourier(phase, c, kc)
-    u = -np.cos(phase)
-    model = -cd_ls * np.abs(u) * u - ci_ls * (math.pi**2 / kc) * np.sin(phase)
+    model = morison_model(phase, cd_ls, ci_ls, kc)
     return {"cd_least_squares": cd_ls, "ci_least_squares": ci_ls, "cd_fourier": cd_f, "ci_fourier": ci_f,
             "periods": int(round((phase[-1] - phase[0]) / (2 * math.pi))),
             "fit_rms_residual": float(np.sqrt(np.mean((c - model) ** 2))),
