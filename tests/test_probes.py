@@ -80,3 +80,19 @@ def test_dutsch_reference_loads_and_scores_itself(data_dir):
         t["u"] = t["u"] + 0.2
     errors = profile_errors(tables, ref, 8.0, 1.0, 1.0)
     assert min(e["rms"] for k, e in errors.items() if k.startswith("u")) > 0.19
+
+
+def test_reference_asymmetry_is_zero_for_a_symmetric_profile_and_measures_an_offset():
+    from sphdfib.post.dutsch import reference_asymmetry
+
+    y = np.linspace(-1.0, 1.0, 41)
+    even, odd = np.exp(-4 * y**2), y * np.exp(-4 * y**2)
+    ref = {("u", 180, 0.0): (y, even), ("v", 180, 0.0): (y, odd)}
+    a = reference_asymmetry(ref)
+    assert a["u_phi180_x+0.0"] < 1e-12 and a["v_phi180_x+0.0"] < 1e-12
+    # an odd profile read as u (even) differs from its mirror by 2 |v(y)|; a constant added to v
+    # (odd) does so by 2 c
+    ref = {("u", 180, 0.0): (y, odd), ("v", 180, 0.0): (y, odd + 0.1)}
+    a = reference_asymmetry(ref)
+    assert a["u_phi180_x+0.0"] == pytest.approx(2 * np.sqrt(np.mean(odd**2)), rel=1e-12)
+    assert a["v_phi180_x+0.0"] == pytest.approx(0.2, rel=1e-12)

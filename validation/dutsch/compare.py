@@ -42,6 +42,7 @@ import numpy as np
 
 from sphdfib import load_case, open_run
 from sphdfib.post.coefficients import morison_model, whole_cycles
+from sphdfib.post.dutsch import load_dutsch, reference_asymmetry
 from sphdfib.post.plots import lowpass
 from sphdfib.post.report import post_process
 from sphdfib.sweep import run_or_reuse
@@ -66,18 +67,30 @@ def main() -> None:
                     help="further case overrides (recorded with the result)")
     ap.add_argument("--out", type=Path, default=HERE / "runs")
     ap.add_argument("--data-dir", type=Path, default=ROOT.parent / "shared" / "data")
+    ap.add_argument("--report-only", action="store_true",
+                    help="rewrite results.md (and the reference asymmetry in results.json) from the recorded "
+                         "results, without running or post-processing anything")
     args = ap.parse_args()
     if not (args.data_dir / "dutsch_1998").is_dir():
         raise SystemExit(f"error: no dutsch_1998/ in --data-dir {args.data_dir}: the reference profiles are "
                          "needed (see the README, 'Reference data')")
     results_path = HERE / "results.json"
     results = json.loads(results_path.read_text()) if results_path.exists() else {}
+    asymmetry = reference_asymmetry(load_dutsch(args.data_dir))
+    if args.report_only:
+        for r in results.values():
+            r["reference_asymmetry"] = {k: asymmetry[k] for k in r["stations"] if k in asymmetry}
+        results_path.write_text(json.dumps(results, indent=2) + "\n")
+        (HERE / "results.md").write_text(results_table(results))
+        return
     for res in sorted(args.resolution):
         overrides = [f"numerics.spacing={1.0 / res!r}"] + args.overrides
         case = load_case(CASE, overrides)
         out = args.out / f"d{res}"
         run_or_reuse(case, out, label=f"D/dx = {res}")
         results[f"d{res}"] = evaluate(out, res, args.data_dir, args.overrides)
+        results[f"d{res}"]["reference_asymmetry"] = {k: asymmetry[k] for k in results[f"d{res}"]["stations"]
+                                                     if k in asymmetry}
         print(json.dumps({k: v for k, v in results[f"d{res}"].items() if k != "stations"}), flush=True)
         results_path.write_text(json.dumps(results, indent=2) + "\n")
         (HERE / "results.md").write_text(results_table(results))
@@ -194,9 +207,13 @@ def results_table(results: dict) -> str:
             f"{fmt('cd_least_squares')} | {fmt('cd_fourier')} | {fmt('ci_least_squares')} | {fmt('ci_fourier')} | "
             f"{'yes' if r['pass'] else 'NO'} |")
     for r in sorted(results.values(), key=lambda r: r["d_over_dx"]):
-        lines += ["", f"RMS per station / U_m at D/dx = {r['d_over_dx']}:", "",
-                  "| station | RMS |", "|---|---|"]
-        lines += [f"| {k} | {v:.3f}{'' if v < 0.1 else ' (above 0.1)'} |" for k, v in sorted(r["stations"].items())]
+        asym = r.get("reference_asymmetry", {})
+        lines += ["", f"RMS per station / U_m at D/dx = {r['d_over_dx']}, and the RMS difference of the data "
+                  "from their own mirror image about y = 0 (the flow is symmetric; "
+                  "`sphdfib.post.dutsch.reference_asymmetry`):", "",
+                  "| station | RMS, SPH vs data | data vs mirrored data |", "|---|---|---|"]
+        lines += [f"| {k} | {v:.3f}{'' if v < 0.1 else ' (above 0.1)'} | "
+                  f"{asym[k]:.3f} |" if k in asym else f"| {k} | {v:.3f} | |" for k, v in sorted(r["stations"].items())]
     return "\n".join(lines) + "\n"
 
 

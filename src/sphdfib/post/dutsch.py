@@ -37,6 +37,26 @@ def load_dutsch(data_dir: str | Path) -> dict[tuple[str, int, float], tuple[np.n
     return out
 
 
+def reference_asymmetry(reference) -> dict[str, float]:
+    """RMS difference between each reference profile and its own mirror image about y = 0.
+
+    At KC = 5, Re = 100 the flow is symmetric about the line of motion (Dütsch et al. 1998 report
+    no symmetry breaking), so u(x, -y) = u(x, y) and v(x, -y) = -v(x, y). The data need not be:
+    the difference between a profile and its reflection measures the scatter of the measurement
+    and its digitisation, in the same units (U_m) and on the same kind of interpolation as the
+    SPH comparison. Evaluated at the reference points whose mirror lies inside the profile's
+    range; the keys are those of ``profile_errors``."""
+    result = {}
+    for (comp, ph, x), (y, v) in reference.items():
+        sign = 1.0 if comp == "u" else -1.0
+        inside = (-y >= y.min()) & (-y <= y.max())
+        if inside.sum() < 2:
+            continue
+        mirror = sign * np.interp(-y[inside], y, v)
+        result[f"{comp}_phi{ph}_x{x:+.1f}"] = float(np.sqrt(np.mean((v[inside] - mirror) ** 2)))
+    return result
+
+
 def read_probe(path: Path) -> dict[str, np.ndarray]:
     """Columns of a probes/<name>.csv file (the run-directory format) as float arrays."""
     data = np.atleast_1d(np.genfromtxt(path, delimiter=",", names=True, dtype=float))
