@@ -78,12 +78,12 @@ def main() -> None:
         c.update(spacing=dx, particles=prov["particles"], steps=prov["steps"], wall_seconds=prov["wall_seconds"])
         sph.append(c)
         print(json.dumps(c), flush=True)
-    from lbm_reference import run_lbm
+    from lbm_reference import cached_run_lbm
 
     t_end = args.end or load_case(case_file).time.end
     lbm = []
     for n in args.cells:
-        r = run_lbm(float(args.re), n, t_end)
+        r = cached_run_lbm(float(args.re), n, t_end, args.out)
         lbm.append({k: v for k, v in r.items() if not k.endswith("history") and k != "t"})
         print(json.dumps(lbm[-1]), flush=True)
     entry = {"re": args.re, "sph": sph, "lbm": lbm, "tolerance": TOLERANCE}

@@ -22,7 +22,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -38,7 +40,10 @@ def run_lbm(re: float, cells: int, t_end: float, u_lat: float = 0.05) -> dict:
     nu = u_lat * cells / re
     omega = 1.0 / (3.0 * nu + 0.5)
     method = Method.SRT if re <= 200 else Method.CUMULANT
-    cfg = LBMConfig(stencil=Stencil.D2Q9, method=method, relaxation_rate=omega)
+    # the cumulant operator exists only in its compressible form (lbmpy 2 refuses the default
+    # incompressible one); SRT keeps the incompressible equilibrium of the Re = 100 results
+    cfg = LBMConfig(stencil=Stencil.D2Q9, method=method, relaxation_rate=omega,
+                    compressible=method == Method.CUMULANT)
     step = create_lid_driven_cavity(domain_size=(cells, cells), lbm_config=cfg, lid_velocity=u_lat)
     cylinder = NoSlip("cylinder")
     r, c = 0.5 * DIAMETER * cells, 0.5 * cells
@@ -50,8 +55,9 @@ def run_lbm(re: float, cells: int, t_end: float, u_lat: float = 0.05) -> dict:
     t0 = time.perf_counter()
     done = 0
     while done < n_steps:
-        step.run(chunk)
-        done += chunk
+        n = min(chunk, n_steps - done)
+        step.run(n)
+        done += n
         f = step.boundary_handling.force_on_boundary(cylinder)
         t.append(done * u_lat / cells)
         cx.append(float(f[0]) / scale)
@@ -65,15 +71,32 @@ def run_lbm(re: float, cells: int, t_end: float, u_lat: float = 0.05) -> dict:
             "cx_drift_last_10pct": float(cx[-1] - cx[last][0]), "t": t, "cx_history": cx, "cy_history": cy}
 
 
+def cached_run_lbm(re: float, cells: int, t_end: float, cache_dir: Path) -> dict:
+    """``run_lbm`` with its result kept as JSON in ``cache_dir`` (written whole, then renamed),
+    so that a rerun of the comparison, or a reference computed in a separate process beside the
+    SPH runs, is reused rather than recomputed."""
+    path = Path(cache_dir) / f"lbm_re{re:g}_n{cells}_t{t_end:g}.json"
+    if path.exists():
+        return json.loads(path.read_text())
+    r = run_lbm(re, cells, t_end)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(r))
+    os.replace(tmp, path)
+    return r
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--re", type=float, default=100.0)
     ap.add_argument("--cells", nargs="+", type=int, default=[128, 256, 512])
     ap.add_argument("--end", type=float, default=None, help="t_end in L/U (default 20 at Re 100, 50 at Re 1000)")
+    ap.add_argument("--cache", type=Path, default=None,
+                    help="keep each result as JSON in this folder and reuse it (compare.py uses runs/)")
     args = ap.parse_args()
     end = args.end or (20.0 if args.re <= 200 else 50.0)
     for n in args.cells:
-        r = run_lbm(args.re, n, end)
+        r = cached_run_lbm(args.re, n, end, args.cache) if args.cache else run_lbm(args.re, n, end)
         print(json.dumps({k: v for k, v in r.items() if not k.endswith("history") and k != "t"}), flush=True)
 
 
