@@ -98,3 +98,15 @@ def test_override_syntax_errors():
         load_case(CASES / "poiseuille.toml", ["numerics.spacing"])
     with pytest.raises(CaseError, match="must name a section and a field"):
         load_case(CASES / "poiseuille.toml", ["spacing=0.1"])
+
+
+def test_fluid_between_two_walls_needs_a_whole_number_of_spacings():
+    # 1/0.00707107 = 141.4 columns: the lattice would leave 0.4 dx more at the far wall
+    with pytest.raises(CaseError, match=r"numerics.spacing = 0.00707107.*domain.length = 1 between the left "
+                                        r"and right walls.*141.4.*1/142 = 0.00704225 or 1/141 = 0.0070922"):
+        load_case(CASES / "cavity_re100.toml", ["numerics.spacing=0.00707107"])
+    load_case(CASES / "cavity_re100.toml", [f"numerics.spacing={1 / 141!r}"])
+    # a free surface leaves the height unconstrained (air above the water), not the walled length
+    load_case(CASES / "hydrostatic_tank.toml", ["domain.height=1.013"])
+    with pytest.raises(CaseError, match="domain.length = 1.013 between the left and right walls"):
+        load_case(CASES / "hydrostatic_tank.toml", ["domain.length=1.013"])

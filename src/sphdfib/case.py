@@ -417,6 +417,21 @@ class Case(_Model):
             if on and abs(length / dx - round(length / dx)) > 1e-6:
                 raise ValueError(f"domain.periodic_{name}: the periodic length must be a whole number of "
                                  f"numerics.spacing ({length:g} / {dx:g} = {length / dx:g})")
+        # fluid that fills the box between two walls: the lattice has round(L/dx) columns of dx, so
+        # any other L leaves a gap (or an overlap) of up to dx/2 at the far wall, where the corner
+        # particle then drifts into the wall (cavity at dx = 1/141.4: a fluid particle crossed the
+        # bottom wall at step 65)
+        for field, side_a, side_b, length, filled in (
+                ("domain.length", "left", "right", d.length, not d.periodic_x and d.fill_length is None),
+                ("domain.height", "bottom", "top", d.height, not d.periodic_y and d.fill_height is None)):
+            n_cells = length / dx
+            if filled and getattr(w, side_a) is not None and getattr(w, side_b) is not None \
+                    and abs(n_cells - round(n_cells)) > 1e-6:
+                lo, hi = math.floor(n_cells), math.ceil(n_cells)
+                raise ValueError(
+                    f"numerics.spacing = {dx:g}: the fluid fills {field} = {length:g} between the {side_a} and "
+                    f"{side_b} walls, which must be a whole number of spacings ({length:g} / {dx:g} = "
+                    f"{n_cells:.4g}); use {length:g}/{hi} = {length / hi:.6g} or {length:g}/{lo} = {length / lo:.6g}")
         for name, b in self.bodies.items():
             if b.shape == "polygon":
                 from .bodies import Polygon
