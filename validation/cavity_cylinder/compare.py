@@ -38,20 +38,45 @@ from sphdfib.sweep import run_or_reuse
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 TOLERANCE = 0.05
+#: the coefficient that carries the tolerance at each Re: the largest steady load on the cylinder.
+#: At Re = 100 that is the in-line force C_x. At Re = 1000 the cylinder sits in the core of the
+#: primary vortex: the net force nearly cancels (|C_x| = 0.024 by LBM, against 0.31 at Re = 100),
+#: far below the acoustic noise of the SPH force (RMS 0.06-0.1), while the moment is viscous, of a
+#: circle about its centre free of pressure and so free of that noise.
+CHECKED = {100: "cx", 1000: "cm"}
+#: batches for the standard error of a windowed mean (the method of batch means)
+BATCHES = 10
+
+
+def batch_standard_error(c: np.ndarray, batches: int = BATCHES) -> float:
+    """Standard error of the mean of a correlated series by the method of batch means: the
+    standard deviation of ``batches`` contiguous batch means over sqrt(batches)."""
+    n = c.size // batches
+    if n < 1:
+        return float("nan")
+    means = c[: n * batches].reshape(batches, n).mean(axis=1)
+    return float(np.std(means, ddof=1) / np.sqrt(batches))
 
 
 def sph_coefficients(out: Path) -> dict:
-    ts = open_run(out).timeseries()
+    run = open_run(out)
+    ts = run.timeseries()
     t = np.asarray(ts["t"])
     last = t >= 0.9 * t[-1]
+    # C_M = M / (0.5 rho0 U^2 D^2), with the reference velocity and length of the body's C_x
+    # (D = 0.2 of the cavity, U = the lid speed)
+    diameter = run.case.bodies["cylinder"].reference_length or run.case.bodies["cylinder"].diameter
+    series = {"cx": np.asarray(ts["cylinder_Cx"]), "cy": np.asarray(ts["cylinder_Cy"]),
+              "cm": np.asarray(ts["cylinder_Mz"]) / (0.5 * run.case.fluid.reference_velocity**2 * diameter**2)}
     res = {}
-    for k in ("Cx", "Cy"):
-        c = np.asarray(ts[f"cylinder_{k}"])[last]
-        res[k.lower()] = float(np.mean(c))
+    for k, series_k in series.items():
+        c = series_k[last]
+        res[k] = float(np.mean(c))
         # drift: the change of the windowed mean between the two halves of the window
         half = c.size // 2
-        res[f"{k.lower()}_drift"] = float(np.mean(c[half:]) - np.mean(c[:half]))
-        res[f"{k.lower()}_std"] = float(np.std(c))
+        res[f"{k}_drift"] = float(np.mean(c[half:]) - np.mean(c[:half]))
+        res[f"{k}_std"] = float(np.std(c))
+        res[f"{k}_standard_error"] = batch_standard_error(c)
     return res
 
 
@@ -87,15 +112,19 @@ def main() -> None:
         lbm.append({k: v for k, v in r.items() if not k.endswith("history") and k != "t"})
         print(json.dumps(lbm[-1]), flush=True)
     entry = {"re": args.re, "sph": sph, "lbm": lbm, "tolerance": TOLERANCE}
-    for k in ("cx", "cy"):
+    for k in ("cx", "cy", "cm"):
+        if not all(k in x for x in sph + lbm):
+            continue
         s = grid_convergence([x[k] for x in sph], args.spacing)
         lb = grid_convergence([x[k] for x in lbm], [1.0 / n for n in args.cells])
         ref = lb["extrapolated"] if lb["extrapolated"] is not None else lbm[-1][k]
         entry[k] = {"sph": s, "lbm": lb, "reference": ref,
                     "finest_vs_reference": sph[-1][k] / ref - 1.0 if ref else None,
                     "extrapolated_vs_reference": (s["extrapolated"] / ref - 1.0) if s["extrapolated"] and ref else None}
-    cx = entry["cx"]
-    entry["pass"] = cx["finest_vs_reference"] is not None and abs(cx["finest_vs_reference"]) <= TOLERANCE
+    checked = CHECKED[args.re]
+    entry["checked"] = checked
+    c = entry[checked]
+    entry["pass"] = c["finest_vs_reference"] is not None and abs(c["finest_vs_reference"]) <= TOLERANCE
     results[f"re{args.re}"] = entry
     results_path.write_text(json.dumps(results, indent=2) + "\n")
     (HERE / "results.md").write_text(results_table(results))
@@ -111,19 +140,31 @@ def main() -> None:
 def results_table(results: dict) -> str:
     lines = []
     for key, e in sorted(results.items()):
+        def g(d, k, fmt="{:.4f}"):
+            return fmt.format(d[k]) if d.get(k) is not None else "n/a"
+
         lines += [f"### Re = {e['re']}", "",
-                  "| solver | resolution | C_x (last 10 %) | C_y | C_x drift over the window | wall time (s) |",
-                  "|---|---|---|---|---|---|"]
+                  "Means over the last 10 % of the run; for SPH +- the standard error of that mean (batch means), "
+                  "and the drift is the change of the mean between the window's two halves.", "",
+                  "| solver | resolution | C_x | C_y | C_M | C_x drift | C_M drift | wall time (s) |",
+                  "|---|---|---|---|---|---|---|---|"]
         for s in e["sph"]:
-            lines.append(f"| SPH-DFIB | dx = 1/{round(1 / s['spacing'])} (D/dx = {0.2 / s['spacing']:.0f}), "
-                         f"{s['particles']} particles | {s['cx']:.4f} | {s['cy']:.4f} | {s['cx_drift']:+.4f} | "
-                         f"{s['wall_seconds']:.0f} |")
+            def pm(k):
+                se = s.get(f"{k}_standard_error")
+                return g(s, k) + (f" +- {se:.4f}" if se is not None else "")
+
+            lines.append(f"| SPH-DFIB | dx = 1/{1 / s['spacing']:.1f} (D/dx = {0.2 / s['spacing']:.1f}), "
+                         f"{s['particles']} particles | {pm('cx')} | {pm('cy')} | {pm('cm')} | "
+                         f"{s['cx_drift']:+.4f} | {g(s, 'cm_drift', '{:+.5f}')} | {s['wall_seconds']:.0f} |")
         for lb in e["lbm"]:
             lines.append(f"| lbmpy {lb['method']} | {lb['cells']}^2 cells (D = {0.2 * lb['cells']:.0f} cells) | "
-                         f"{lb['cx']:.4f} | {lb['cy']:.4f} | {lb['cx_drift_last_10pct']:+.4f} | {lb['wall_seconds']:.0f} |")
+                         f"{g(lb, 'cx')} | {g(lb, 'cy')} | {g(lb, 'cm')} | {lb['cx_drift_last_10pct']:+.4f} | "
+                         f"{g(lb, 'cm_drift_last_10pct', '{:+.5f}')} | {lb['wall_seconds']:.0f} |")
         lines += ["", "| coefficient | SPH order p | SPH extrapolated | SPH GCI (fine) | LBM order p | LBM extrapolated "
                   "(reference) | finest SPH vs reference | extrapolated SPH vs reference |", "|---|---|---|---|---|---|---|---|"]
-        for k in ("cx", "cy"):
+        for k in ("cx", "cy", "cm"):
+            if k not in e:
+                continue
             c = e[k]
 
             def f(v, fmt="{:.4f}"):
@@ -133,7 +174,9 @@ def results_table(results: dict) -> str:
                          f"{f(c['sph']['gci_fine'], '{:.1%}')} | {f(c['lbm']['p'], '{:.2f}')} ({c['lbm']['convergence']}) | "
                          f"{f(c['reference'])} | {f(c['finest_vs_reference'], '{:+.1%}')} | "
                          f"{f(c['extrapolated_vs_reference'], '{:+.1%}')} |")
-        lines += ["", f"C_x within {e['tolerance']:.0%} of the reference: {'yes' if e['pass'] else 'NO'}", ""]
+        name = {"cx": "C_x", "cy": "C_y", "cm": "C_M"}[e.get("checked", "cx")]
+        lines += ["", f"{name} of the finest SPH run within {e['tolerance']:.0%} of the reference: "
+                  f"{'yes' if e['pass'] else 'NO'}", ""]
     return "\n".join(lines) + "\n"
 
 

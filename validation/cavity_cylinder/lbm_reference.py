@@ -31,8 +31,37 @@ import numpy as np
 DIAMETER = 0.2  # of the cavity side
 
 
+def _moment_about(step, boundary, centre: float) -> float:
+    """Moment about (centre, centre) of the momentum-exchange force on ``boundary``.
+
+    The same link sums as lbmpy's own ``force_on_boundary`` for a no-slip boundary (twice the
+    outgoing population along each boundary link), each link's force applied at the midpoint of
+    its link. Call it right after ``force_on_boundary``, which runs the boundary kernel first."""
+    from lbmpy.advanced_streaming.utility import AccessPdfValues, Timestep
+
+    bh = step.boundary_handling
+    dh = bh._data_handling
+    ghost = dh.ghost_layers_of_field(bh.flag_interface.flag_field_name)
+    stencil = np.array(bh._lb_method.stencil)
+    moment = 0.0
+    for b in dh.iterate(ghost_layers=ghost):
+        links = b[bh._index_array_name].boundary_object_to_index_list.get(boundary)
+        if links is None:
+            continue
+        acc = AccessPdfValues(bh._lb_method.stencil, streaming_pattern=bh._streaming_pattern,
+                              timestep=Timestep.BOTH, streaming_dir="out")
+        force = stencil[links["dir"]] * (2.0 * acc.collect_from_index_list(b[bh._field_name], links))[:, None]
+        # cell midpoints are at index - ghost + 1/2 (as the mask callback sees them)
+        rx = links["x"] - ghost + 0.5 + 0.5 * stencil[links["dir"], 0] - centre
+        ry = links["y"] - ghost + 0.5 + 0.5 * stencil[links["dir"], 1] - centre
+        moment += float(np.sum(rx * force[:, 1] - ry * force[:, 0]))
+    return moment
+
+
 def run_lbm(re: float, cells: int, t_end: float, u_lat: float = 0.05) -> dict:
-    """Steady force coefficients on the cylinder; ``t_end`` in units of L/U (cavity side, lid speed)."""
+    """Steady force and moment coefficients on the cylinder; ``t_end`` in units of L/U (cavity
+    side, lid speed). C = F / (0.5 rho u^2 D), C_M = M / (0.5 rho u^2 D^2), M about the centre,
+    counter-clockwise positive."""
     from lbmpy import LBMConfig, Method, Stencil
     from lbmpy.boundaries import NoSlip
     from lbmpy.scenarios import create_lid_driven_cavity
@@ -51,7 +80,8 @@ def run_lbm(re: float, cells: int, t_end: float, u_lat: float = 0.05) -> dict:
     n_steps = int(round(t_end * cells / u_lat))
     chunk = max(1, n_steps // 100)
     scale = 0.5 * u_lat**2 * DIAMETER * cells
-    t, cx, cy = [], [], []
+    scale_moment = scale * DIAMETER * cells
+    t, cx, cy, cm = [], [], [], []
     t0 = time.perf_counter()
     done = 0
     while done < n_steps:
@@ -62,13 +92,15 @@ def run_lbm(re: float, cells: int, t_end: float, u_lat: float = 0.05) -> dict:
         t.append(done * u_lat / cells)
         cx.append(float(f[0]) / scale)
         cy.append(float(f[1]) / scale)
+        cm.append(_moment_about(step, cylinder, c) / scale_moment)
         if not np.isfinite(cx[-1]):
             raise FloatingPointError(f"lbmpy run diverged at t = {t[-1]:.3g} (Re {re}, N {cells})")
     last = slice(int(0.9 * len(t)), None)
     return {"re": re, "cells": cells, "u_lat": u_lat, "omega": omega, "method": method.name,
             "steps": done, "t_end": t[-1], "wall_seconds": time.perf_counter() - t0,
-            "cx": float(np.mean(cx[last])), "cy": float(np.mean(cy[last])),
-            "cx_drift_last_10pct": float(cx[-1] - cx[last][0]), "t": t, "cx_history": cx, "cy_history": cy}
+            "cx": float(np.mean(cx[last])), "cy": float(np.mean(cy[last])), "cm": float(np.mean(cm[last])),
+            "cx_drift_last_10pct": float(cx[-1] - cx[last][0]), "cm_drift_last_10pct": float(cm[-1] - cm[last][0]),
+            "t": t, "cx_history": cx, "cy_history": cy, "cm_history": cm}
 
 
 def cached_run_lbm(re: float, cells: int, t_end: float, cache_dir: Path) -> dict:
