@@ -2,6 +2,7 @@
 and an independent lattice-Boltzmann reference (lbmpy) for the same geometry.
 
     python validation/cavity_cylinder/compare.py --re 100                     # about 35 min on 2 cores
+    python validation/cavity_cylinder/compare.py --re 1000                    # about 1.5 h
     python validation/cavity_cylinder/compare.py --re 100 --spacing 0.04 0.02 0.01 --cells 64 128 256   # quicker
 
 For each Re:
@@ -15,7 +16,9 @@ For each Re:
   such.
 - Lattice Boltzmann (`lbm_reference.py`): lbmpy D2Q9 at three grids, extrapolated the same way.
 - Agreement. The finest SPH value and the extrapolated SPH value against the extrapolated LBM
-  value, within 5 %.
+  value, within 5 %, for the coefficient that carries the largest steady load (``CHECKED``): C_x
+  at Re = 100, the moment coefficient C_M = M / (0.5 rho U^2 D^2) at Re = 1000. C_x, C_y and C_M
+  are all reported, the SPH means with their batch-means standard errors.
 
 The numbers go to `results.json` and `results.md`, and the streamlines of the finest SPH run to
 `figures/`.
@@ -44,6 +47,10 @@ TOLERANCE = 0.05
 #: far below the acoustic noise of the SPH force (RMS 0.06-0.1), while the moment is viscous, of a
 #: circle about its centre free of pressure and so free of that noise.
 CHECKED = {100: "cx", 1000: "cm"}
+#: the SPH ladders. At Re = 1000, dx = 1/50 stopped at t = 20 (a particle at the lid corner
+#: compressed by 20 %), and 1/200 to t = 50 alone costs about 1.8 h here; 1/70-1/140 (ratios 1.43 and
+#: 1.40, whole numbers of spacings across the cavity) costs about 1 h.
+DEFAULT_SPACINGS = {100: (0.02, 0.01, 0.005), 1000: (1 / 70, 1 / 100, 1 / 140)}
 #: batches for the standard error of a windowed mean (the method of batch means)
 BATCHES = 10
 
@@ -83,11 +90,14 @@ def sph_coefficients(out: Path) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--re", type=int, default=100, choices=[100, 1000])
-    ap.add_argument("--spacing", nargs=3, type=float, default=[0.02, 0.01, 0.005], help="coarse to fine")
+    ap.add_argument("--spacing", nargs=3, type=float, default=None,
+                    help="coarse to fine (default: 1/50, 1/100, 1/200 at Re 100; 1/70, 1/100, 1/140 at Re 1000)")
     ap.add_argument("--cells", nargs=3, type=int, default=[128, 256, 512], help="LBM grids, coarse to fine")
     ap.add_argument("--end", type=float, default=None, help="end time (default: the case's)")
     ap.add_argument("--out", type=Path, default=HERE / "runs")
     args = ap.parse_args()
+    if args.spacing is None:
+        args.spacing = list(DEFAULT_SPACINGS[args.re])
     case_file = ROOT / "cases" / f"cavity_cylinder_re{args.re}.toml"
     results_path = HERE / "results.json"
     results = json.loads(results_path.read_text()) if results_path.exists() else {}
@@ -150,15 +160,16 @@ def results_table(results: dict) -> str:
                   "|---|---|---|---|---|---|---|---|"]
         for s in e["sph"]:
             def pm(k):
+                digits = 5 if k == "cm" else 4
                 se = s.get(f"{k}_standard_error")
-                return g(s, k) + (f" +- {se:.4f}" if se is not None else "")
+                return g(s, k, f"{{:.{digits}f}}") + (f" +- {se:.{digits}f}" if se is not None else "")
 
             lines.append(f"| SPH-DFIB | dx = 1/{1 / s['spacing']:.1f} (D/dx = {0.2 / s['spacing']:.1f}), "
                          f"{s['particles']} particles | {pm('cx')} | {pm('cy')} | {pm('cm')} | "
                          f"{s['cx_drift']:+.4f} | {g(s, 'cm_drift', '{:+.5f}')} | {s['wall_seconds']:.0f} |")
         for lb in e["lbm"]:
             lines.append(f"| lbmpy {lb['method']} | {lb['cells']}^2 cells (D = {0.2 * lb['cells']:.0f} cells) | "
-                         f"{g(lb, 'cx')} | {g(lb, 'cy')} | {g(lb, 'cm')} | {lb['cx_drift_last_10pct']:+.4f} | "
+                         f"{g(lb, 'cx')} | {g(lb, 'cy')} | {g(lb, 'cm', '{:.5f}')} | {lb['cx_drift_last_10pct']:+.4f} | "
                          f"{g(lb, 'cm_drift_last_10pct', '{:+.5f}')} | {lb['wall_seconds']:.0f} |")
         lines += ["", "| coefficient | SPH order p | SPH extrapolated | SPH GCI (fine) | LBM order p | LBM extrapolated "
                   "(reference) | finest SPH vs reference | extrapolated SPH vs reference |", "|---|---|---|---|---|---|---|---|"]
@@ -170,9 +181,10 @@ def results_table(results: dict) -> str:
             def f(v, fmt="{:.4f}"):
                 return "n/a" if v is None else fmt.format(v)
 
-            lines.append(f"| {k} | {f(c['sph']['p'], '{:.2f}')} ({c['sph']['convergence']}) | {f(c['sph']['extrapolated'])} | "
+            dig = "{:.5f}" if k == "cm" else "{:.4f}"
+            lines.append(f"| {k} | {f(c['sph']['p'], '{:.2f}')} ({c['sph']['convergence']}) | {f(c['sph']['extrapolated'], dig)} | "
                          f"{f(c['sph']['gci_fine'], '{:.1%}')} | {f(c['lbm']['p'], '{:.2f}')} ({c['lbm']['convergence']}) | "
-                         f"{f(c['reference'])} | {f(c['finest_vs_reference'], '{:+.1%}')} | "
+                         f"{f(c['reference'], dig)} | {f(c['finest_vs_reference'], '{:+.1%}')} | "
                          f"{f(c['extrapolated_vs_reference'], '{:+.1%}')} |")
         name = {"cx": "C_x", "cy": "C_y", "cm": "C_M"}[e.get("checked", "cx")]
         lines += ["", f"{name} of the finest SPH run within {e['tolerance']:.0%} of the reference: "
