@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from sphdfib import load_case, open_run
+from sphdfib.geometry import build_bodies
 from sphdfib.post.convergence import grid_convergence
 from sphdfib.post.report import post_process
 from sphdfib.sweep import run_or_reuse
@@ -70,11 +71,11 @@ def sph_coefficients(out: Path) -> dict:
     ts = run.timeseries()
     t = np.asarray(ts["t"])
     last = t >= 0.9 * t[-1]
-    # C_M = M / (0.5 rho0 U^2 D^2), with the reference velocity and length of the body's C_x
-    # (D = 0.2 of the cavity, U = the lid speed)
-    diameter = run.case.bodies["cylinder"].reference_length or run.case.bodies["cylinder"].diameter
+    # C_M = M / (0.5 rho0 U^2 L^2) with the body's own reference velocity and length, those of its C_x
+    body = next(b for b in build_bodies(run.case) if b.name == "cylinder")
+    q = 0.5 * body.reference_velocity**2 * body.reference_length**2
     series = {"cx": np.asarray(ts["cylinder_Cx"]), "cy": np.asarray(ts["cylinder_Cy"]),
-              "cm": np.asarray(ts["cylinder_Mz"]) / (0.5 * run.case.fluid.reference_velocity**2 * diameter**2)}
+              "cm": np.asarray(ts["cylinder_Mz"]) / q}
     res = {}
     for k, series_k in series.items():
         c = series_k[last]
