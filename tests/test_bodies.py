@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -381,3 +382,108 @@ def test_several_bodies_of_every_shape_and_motion_in_one_run(tmp_path):
     assert peak[2, 0] > 1e-3 and peak[2, 2] > 1e-4  # the wedge translates in x and turns
     st = sim.scheme.bodies[2].motion.state(sim.t)
     assert st.x == pytest.approx(5.5 + 0.3 * sim.t**2, rel=1e-9) and st.theta == pytest.approx(0.5 * sim.t)
+
+
+# ------------------------------------------------------------------ torque: circular Couette
+@dataclass(frozen=True)
+class _Annulus:
+    """Forced-particle ring r_in < r < r_in + layers dx: the outer cylinder of a Couette cell
+    (a shape through the Shape protocol, for this test)."""
+
+    inner: float
+    dx: float
+    layers: int = 4
+
+    @property
+    def outer(self) -> float:
+        return self.inner + self.layers * self.dx
+
+    @property
+    def area(self) -> float:
+        return math.pi * (self.outer**2 - self.inner**2)
+
+    @property
+    def size(self) -> float:
+        return self.layers * self.dx
+
+    @property
+    def bounding_radius(self) -> float:
+        return self.outer
+
+    @property
+    def radius_of_gyration_sq(self) -> float:
+        return 0.5 * (self.outer**2 + self.inner**2)
+
+    def signed_distance(self, x, y):
+        r = np.hypot(x, y)
+        return np.maximum(self.inner - r, r - self.outer)
+
+    def surface_offset(self, x, y):
+        r = np.hypot(x, y)
+        k = np.where(r - self.inner < self.outer - r, self.inner / r, self.outer / r) - 1.0
+        return k * x, k * y
+
+    def fill(self, dx: float):
+        rings = [self.inner + (k + 0.5) * dx for k in range(self.layers)]
+        n = [int(round(2.0 * math.pi * r / dx)) for r in rings]
+        th = [(np.arange(m) + 0.5 * (k % 2)) * 2.0 * math.pi / m for k, m in enumerate(n)]
+        return (np.concatenate([r * np.cos(t) for r, t in zip(rings, th)]),
+                np.concatenate([r * np.sin(t) for r, t in zip(rings, th)]),
+                np.concatenate([np.full(m, 2.0 * math.pi * r * dx / m) for r, m in zip(rings, n)]))
+
+
+def _couette_torque(monkeypatch, turning: str, d_over_dx: float = 20.0):
+    """Steady torques on the inner cylinder (R1 = 0.5) and the outer ring (R2 = 1), one of them
+    turning at omega = 1, nu = 0.05 (Re = omega R1 (R2 - R1)/nu = 5), at t = 4-5 (the slowest
+    mode decays as exp(-2 t)); the exact torque on the inner cylinder, per unit span, is
+    -+ 4 pi mu omega R1^2 R2^2 / (R2^2 - R1^2)."""
+    import sphdfib.geometry as geometry
+    from sphdfib.geometry import build_bodies
+
+    r1, r2, dx = 0.5, 1.0, 1.0 / d_over_dx
+    side = math.ceil((2.0 * r2 + 12.0 * dx) / dx - 1e-9) * dx
+    spin = {"type": "rotation", "omega": 1.0, "ramp_time": 0.5}
+    centre = [0.5 * side, 0.5 * side]
+    data = {
+        "case": {"name": "couette_torque"},
+        "domain": {"length": side, "height": side, "periodic_x": True, "periodic_y": True},
+        "fluid": {"viscosity": 0.05},
+        "numerics": {"spacing": dx, "body_viscous_velocity": "extrapolated", "max_expected_speed": 1.0},
+        "time": {"end": 5.0},
+        "bodies": {"inner": {"shape": "circle", "diameter": 2 * r1, "centre": centre},
+                   "outer": {"shape": "circle", "diameter": 2 * r1, "centre": centre}},  # shape replaced below
+    }
+    data["bodies"][turning]["motion"] = spin
+    case = parse_case(data)
+    bodies = build_bodies(case)
+    bodies[1].shape = _Annulus(r2, dx)
+    # the placement check sees two concentric bounding circles as an overlap
+    monkeypatch.setattr(geometry, "check_body_placement", lambda *a: None)
+    sim = Simulation(case, particles=build_particles(case, bodies))
+    sim.scheme.bodies[1].shape = bodies[1].shape
+    torques = []
+    while sim.t < case.time.end - 0.5 * sim.dt:
+        sim.advance()
+        if sim.t > 4.0:
+            torques.append([ld.moment for ld in sim.scheme.loads])
+    inner, outer = np.mean(torques, axis=0)
+    exact = 4.0 * math.pi * case.nu * r1**2 * r2**2 / (r2**2 - r1**2)
+    return inner, outer, (-exact if turning == "inner" else exact)
+
+
+def test_torque_on_a_turning_cylinder_in_circular_couette_flow(monkeypatch):
+    """The moment of the virtual force on a cylinder turning inside a fixed ring matches the
+    exact Couette torque. Measured at D/dx = 20: +1.0 % (inner), +0.5 % (ring); at D/dx = 40
+    +0.2 % and -0.1 %. Before the wall pass mirrored the surface velocity of a turning body
+    (physics/walls.py) these were -5.2 % and -6.3 % (-3.0 % and -3.5 % at D/dx = 40)."""
+    inner, outer, exact = _couette_torque(monkeypatch, "inner")
+    assert inner == pytest.approx(exact, rel=0.025)
+    assert -outer == pytest.approx(exact, rel=0.025)
+
+
+def test_torque_on_a_fixed_cylinder_inside_a_turning_ring(monkeypatch):
+    """The fixed convex wall of the cavity-cylinder case, loaded by a known shear: measured
+    +0.01 % at D/dx = 20 and -0.5 % at D/dx = 40. (The ring's own torque also carries the fluid
+    outside it, so only the cylinder is checked.)"""
+    inner, _, exact = _couette_torque(monkeypatch, "outer")
+    assert inner == pytest.approx(exact, rel=0.02)

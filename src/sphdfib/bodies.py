@@ -28,6 +28,8 @@ class Shape(Protocol):
 
     def fill(self, dx: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
 
+    def surface_offset(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
+
     @property
     def size(self) -> float: ...
 
@@ -61,6 +63,13 @@ class Circle:
 
     def signed_distance(self, x, y):
         return np.hypot(x, y) - self.radius
+
+    def surface_offset(self, x, y):
+        """Vector from each point to the nearest point of the circle, (R/r - 1)(x, y); zero at
+        the centre, where every surface point is nearest."""
+        r = np.hypot(x, y)
+        k = np.where(r > 0.0, self.radius / np.where(r > 0.0, r, 1.0) - 1.0, 0.0)
+        return k * x, k * y
 
     def fill(self, dx: float):
         """Concentric rings r_k = R - (k + 1/2) dx with N_k = round(2 pi r_k/dx) particles of volume
@@ -114,6 +123,15 @@ class Rectangle:
         qy = np.abs(y) - 0.5 * self.height
         outside = np.hypot(np.maximum(qx, 0.0), np.maximum(qy, 0.0))
         return outside + np.minimum(np.maximum(qx, qy), 0.0)
+
+    def surface_offset(self, x, y):
+        """Vector from each point inside to the nearest point of the boundary (the nearer side)."""
+        gap_x = 0.5 * self.width - np.abs(x)
+        gap_y = 0.5 * self.height - np.abs(y)
+        to_side = gap_x <= gap_y
+        sx = np.where(x < 0.0, -1.0, 1.0)
+        sy = np.where(y < 0.0, -1.0, 1.0)
+        return np.where(to_side, sx * gap_x, 0.0), np.where(to_side, 0.0, sy * gap_y)
 
     def fill(self, dx: float):
         """Cell-centred lattice with the spacing stretched per axis to fit the sides exactly."""
@@ -169,6 +187,22 @@ class Polygon:
             d = np.minimum(d, np.hypot(*(p - a - t[:, None] * ab).T))
         inside = MplPath(v).contains_points(p)
         return np.where(inside, -d, d).reshape(np.shape(x))
+
+    def surface_offset(self, x, y):
+        """Vector from each point to the nearest point of the polygon's edges."""
+        v = self._v
+        p = np.column_stack([np.ravel(x), np.ravel(y)])
+        best = np.full(p.shape[0], np.inf)
+        off = np.zeros_like(p)
+        for a, b in zip(v, np.roll(v, -1, axis=0)):
+            ab = b - a
+            t = np.clip(((p - a) @ ab) / (ab @ ab), 0.0, 1.0)
+            q = a + t[:, None] * ab - p
+            d = np.hypot(q[:, 0], q[:, 1])
+            nearer = d < best
+            best = np.where(nearer, d, best)
+            off[nearer] = q[nearer]
+        return off[:, 0].reshape(np.shape(x)), off[:, 1].reshape(np.shape(x))
 
     def fill(self, dx: float):
         """Body-conforming layers, as the rings of a circle (method.md section 6): layer k is the

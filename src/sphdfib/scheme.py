@@ -14,6 +14,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -25,7 +26,7 @@ from .geometry import WALL_SIDES, build_bodies, cell_grid
 from .integrate import continuity_velocity, predict_and_force, update_density_and_drift
 from .kernels import kernel_alpha, wendland_c2
 from .neighbours import CellGrid
-from .particles import WALL, ParticleSet
+from .particles import BODY, WALL, ParticleSet
 from .physics.damping import damp_velocity
 from .physics.eos import equation_of_state
 from .physics.renormalise import renormalisation_pass
@@ -77,6 +78,7 @@ class DeltaSPHScheme:
         self.adami_walls = n.wall_model == "adami" and bool(case.walls.present())
         self.extrapolate_bodies = n.body_viscous_velocity == "extrapolated" and bool(self.bodies)
         self.smoothed_eta = n.body_eta == "smoothed" and bool(self.bodies)
+        self._states_now: np.ndarray | None = None  # body states at the start of the step
         # delta+-SPH shifting: C_shift Ma (2h)^2 with Ma = U/c0 of the case (fixed, so the
         # result does not depend on the measured state), capped at 0.1 dx per step
         self.shift_coef = n.shifting * case.expected_speed / case.c0 * (2.0 * case.h) ** 2
@@ -99,12 +101,13 @@ class DeltaSPHScheme:
         ps.sort_by_cell(g)
         if timer.enabled:
             t0 = timer.mark("neighbours", t0)
+        surface_velocity = self.extrapolate_bodies and self.set_body_surface_velocity(ps)
         if self.adami_walls or self.extrapolate_bodies:
             wall_boundary_pass(
                 ps.x, ps.y, ps.u, ps.v, ps.rho, ps.kind, ps.us, ps.vs, ps.cell, ps.cell_start,
                 g.ncx, g.ncy, g.period_x, g.period_y, self.inv_h, self.alpha, self.c0,
                 self.p_background, self.gravity[0], self.gravity[1], self.adami_walls, self.extrapolate_bodies,
-                ps.u_visc, ps.v_visc,
+                surface_velocity, ps.u_visc, ps.v_visc,
             )
         else:
             ps.u_visc[:] = ps.u
@@ -134,6 +137,29 @@ class DeltaSPHScheme:
         if timer.enabled:
             timer.mark("pass2", t0)
 
+    def set_body_surface_velocity(self, ps: ParticleSet) -> bool:
+        """Put in (u_visc, v_visc) of each body particle the rigid velocity at its nearest surface
+        point, u_s + omega x (x_surface - x), for the no-slip mirror of the wall pass; return
+        whether any body turns. For bodies that only translate that velocity is u_s itself and
+        nothing is written (physics/walls.py says why a turning body needs it)."""
+        states = self._states_now
+        if states is None or not np.any(states[:, 5]):
+            return False
+        index = np.flatnonzero(ps.kind == BODY)
+        owner = ps.body[index]
+        for k, b in enumerate(self.bodies):
+            omega = states[k, 5]
+            sel = index[owner == k]
+            if omega == 0.0 or sel.size == 0:
+                ps.u_visc[sel] = ps.us[sel]
+                ps.v_visc[sel] = ps.vs[sel]
+                continue
+            ox, oy = b.shape.surface_offset(ps.x_ref[sel], ps.y_ref[sel])
+            c, s = math.cos(states[k, 2]), math.sin(states[k, 2])
+            ps.u_visc[sel] = ps.us[sel] - omega * (s * ox + c * oy)
+            ps.v_visc[sel] = ps.vs[sel] + omega * (c * ox - s * oy)
+        return True
+
     def set_wall_velocity(self, ps: ParticleSet, t: float) -> None:
         """Solid velocity u_s of wall particles at time t (only walls that ramp up change)."""
         for index, side in enumerate(WALL_SIDES):
@@ -148,6 +174,8 @@ class DeltaSPHScheme:
     def step(self, ps: ParticleSet, t: float, dt: float) -> None:
         """Advance the particle set from t to t + dt."""
         timer, g = self.timer, self.grid
+        if self.extrapolate_bodies:
+            self._states_now = state_array(self.bodies, t)[0]
         self.compute_rates(ps)
         t0 = time.perf_counter() if timer.enabled else 0.0
         # forced particles take the solid velocity at t^{n+1} in the corrector (method.md 8.5)

@@ -30,7 +30,8 @@ from ..particles import BODY, FLUID, WALL
 @njit(cache=True, parallel=True, fastmath=True)
 def wall_boundary_pass(
     x, y, u, v, rho, kind, us, vs, cell, cell_start, ncx, ncy, period_x, period_y,
-    inv_h, alpha, c0, p_background, gx, gy, adami_walls, extrapolate_bodies, u_visc, v_visc,
+    inv_h, alpha, c0, p_background, gx, gy, adami_walls, extrapolate_bodies, body_surface_velocity,
+    u_visc, v_visc,
 ):
     """Extrapolated viscous velocity and density of wall particles (fluid: u_visc = u).
 
@@ -39,6 +40,14 @@ def wall_boundary_pass(
     Walls move at constant velocity here (a_w = 0). With ``extrapolate_bodies`` the forced
     particles of immersed bodies get the same extrapolated viscous velocity (their density still
     follows the continuity equation, as DFIB particles).
+
+    The mirror u_visc = 2 u_surface - u~ must use the solid velocity at the surface point between
+    the particle and its fluid neighbours. For walls and translating bodies that is the particle's
+    own u_s. A rotating body's particle at depth d moves slower than its surface by omega d, which
+    puts the no-slip surface about a quarter spacing inside the body (circular Couette: the torque
+    3 % low at D/dx = 40, tests/test_bodies.py). With ``body_surface_velocity`` the caller has put
+    the rigid velocity at each body particle's nearest surface point in (u_visc, v_visc) on entry
+    (scheme.DeltaSPHScheme.set_body_surface_velocity), and body particles mirror that instead.
     """
     n = x.shape[0]
     px_on, py_on, inv_px, inv_py = periodic_factors(period_x, period_y)
@@ -70,15 +79,20 @@ def wall_boundary_pass(
                 sp += (c2 * (rho[j] - 1.0) + p_background) * w
                 srx += rho[j] * dx * w
                 sry += rho[j] * dy * w
+        surface_u = us[i]
+        surface_v = vs[i]
+        if is_body and body_surface_velocity:
+            surface_u = u_visc[i]
+            surface_v = v_visc[i]
         if sw > 0.0:
             inv = 1.0 / sw
-            u_visc[i] = 2.0 * us[i] - su * inv
-            v_visc[i] = 2.0 * vs[i] - sv * inv
+            u_visc[i] = 2.0 * surface_u - su * inv
+            v_visc[i] = 2.0 * surface_v - sv * inv
             if not is_body:
                 p_w = (sp + gx * srx + gy * sry) * inv
                 rho[i] = 1.0 + (p_w - p_background) / c2
         else:
-            u_visc[i] = us[i]
-            v_visc[i] = vs[i]
+            u_visc[i] = surface_u
+            v_visc[i] = surface_v
             if not is_body:
                 rho[i] = 1.0
