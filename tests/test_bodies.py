@@ -57,6 +57,20 @@ def test_rectangle_and_polygon_fill_and_signed_distance():
     np.testing.assert_allclose(circ.signed_distance(np.array([0.0, 1.0]), np.array([0.0, 0.0])), [-0.5, 0.5])
 
 
+@pytest.mark.parametrize("shape", [Circle(0.5), Rectangle(1.0, 0.4),
+                                   Polygon(((0.0, 0.0), (2.0, 0.0), (2.0, 2.0), (1.0, 2.0), (1.0, 1.0), (0.0, 1.0)))])
+def test_surface_offset_reaches_the_nearest_surface_point(shape):
+    """From every body particle, the offset lands on the boundary (signed distance 0) and is as
+    long as the particle is deep (the nearest point)."""
+    x, y, _ = shape.fill(0.05)
+    ox, oy = shape.surface_offset(x, y)
+    depth = -shape.signed_distance(x, y)
+    off = np.hypot(ox, oy)
+    centre = np.hypot(x, y) == 0.0 if isinstance(shape, Circle) else np.zeros(x.size, bool)
+    np.testing.assert_allclose(shape.signed_distance(x + ox, y + oy)[~centre], 0.0, atol=1e-12)
+    np.testing.assert_allclose(off[~centre], depth[~centre], rtol=1e-12)
+
+
 @pytest.mark.parametrize("vertices", [((0.0, 0.0), (1.0, 0.0), (0.0, 1.0)),
                                       ((0.0, 0.0), (2.0, 0.0), (2.0, 2.0), (1.0, 2.0), (1.0, 1.0), (0.0, 1.0))])
 def test_polygon_layers_conform_to_every_edge_and_keep_the_area(vertices):
