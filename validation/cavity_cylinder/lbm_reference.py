@@ -58,10 +58,9 @@ def _moment_about(step, boundary, centre: float) -> float:
     return moment
 
 
-def run_lbm(re: float, cells: int, t_end: float, u_lat: float = 0.05) -> dict:
-    """Steady force and moment coefficients on the cylinder; ``t_end`` in units of L/U (cavity
-    side, lid speed). C = F / (0.5 rho u^2 D), C_M = M / (0.5 rho u^2 D^2), M about the centre,
-    counter-clockwise positive."""
+def cavity_with_cylinder(re: float, cells: int, u_lat: float = 0.05):
+    """The lbmpy time step of the cavity with its bounce-back cylinder, the cylinder boundary
+    object, and the centre (in cells); with the relaxation rate and method used."""
     from lbmpy import LBMConfig, Method, Stencil
     from lbmpy.boundaries import NoSlip
     from lbmpy.scenarios import create_lid_driven_cavity
@@ -77,6 +76,14 @@ def run_lbm(re: float, cells: int, t_end: float, u_lat: float = 0.05) -> dict:
     cylinder = NoSlip("cylinder")
     r, c = 0.5 * DIAMETER * cells, 0.5 * cells
     step.boundary_handling.set_boundary(cylinder, mask_callback=lambda x, y: (x - c) ** 2 + (y - c) ** 2 < r * r)
+    return step, cylinder, c, omega, method
+
+
+def run_lbm(re: float, cells: int, t_end: float, u_lat: float = 0.05) -> dict:
+    """Steady force and moment coefficients on the cylinder; ``t_end`` in units of L/U (cavity
+    side, lid speed). C = F / (0.5 rho u^2 D), C_M = M / (0.5 rho u^2 D^2), M about the centre,
+    counter-clockwise positive."""
+    step, cylinder, c, omega, method = cavity_with_cylinder(re, cells, u_lat)
     n_steps = int(round(t_end * cells / u_lat))
     chunk = max(1, n_steps // 100)
     scale = 0.5 * u_lat**2 * DIAMETER * cells
@@ -116,6 +123,23 @@ def cached_run_lbm(re: float, cells: int, t_end: float, cache_dir: Path) -> dict
     tmp.write_text(json.dumps(r))
     os.replace(tmp, path)
     return r
+
+
+def cached_lbm_field(re: float, cells: int, t_end: float, cache_dir: Path, u_lat: float = 0.05) -> dict:
+    """The velocity field at ``t_end`` in units of the lid speed, on the cell centres
+    ((i + 1/2)/N, (j + 1/2)/N), indexed [x, y]: arrays ``u``, ``v`` (zero inside the cylinder),
+    kept as ``lbm_field_re<Re>_n<N>_t<t>.npz`` in ``cache_dir`` and reused."""
+    path = Path(cache_dir) / f"lbm_field_re{re:g}_n{cells}_t{t_end:g}.npz"
+    if not path.exists():
+        step, _, _, _, _ = cavity_with_cylinder(re, cells, u_lat)
+        step.run(int(round(t_end * cells / u_lat)))
+        vel = np.array(step.velocity[:, :, :]) / u_lat
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(path.stem + ".tmp.npz")
+        np.savez(tmp, u=vel[..., 0], v=vel[..., 1])
+        os.replace(tmp, path)
+    with np.load(path) as d:
+        return {"u": d["u"], "v": d["v"]}
 
 
 def main() -> None:
