@@ -1,5 +1,5 @@
 """Where the Re = 1000 moment gap comes from: the strength of the primary vortex, and the
-numerical viscosity of the SPH scheme that sets it.
+numerical viscosity of the SPH scheme in the bulk (one candidate for what weakens it).
 
     python validation/cavity_cylinder/diagnose.py          # after compare.py --re 1000; about 10 min
 
