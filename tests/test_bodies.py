@@ -71,6 +71,23 @@ def test_surface_offset_reaches_the_nearest_surface_point(shape):
     np.testing.assert_allclose(off[~centre], depth[~centre], rtol=1e-12)
 
 
+def test_surface_offset_of_a_shape_given_only_by_its_signed_distance():
+    """A user shape without ``surface_offset`` gets -phi grad(phi) from its signed distance."""
+    from sphdfib.bodies import surface_offset
+
+    class Disk:  # only what the Shape protocol requires for placement
+        size = 1.0
+
+        def signed_distance(self, x, y):
+            return np.hypot(x, y) - 0.5
+
+    x, y, _ = Circle(0.5).fill(0.05)
+    ox, oy = surface_offset(Disk(), x, y)
+    ex, ey = Circle(0.5).surface_offset(x, y)
+    np.testing.assert_allclose(ox, ex, atol=1e-8)
+    np.testing.assert_allclose(oy, ey, atol=1e-8)
+
+
 @pytest.mark.parametrize("vertices", [((0.0, 0.0), (1.0, 0.0), (0.0, 1.0)),
                                       ((0.0, 0.0), (2.0, 0.0), (2.0, 2.0), (1.0, 2.0), (1.0, 1.0), (0.0, 1.0))])
 def test_polygon_layers_conform_to_every_edge_and_keep_the_area(vertices):

@@ -28,7 +28,9 @@ class Shape(Protocol):
 
     def fill(self, dx: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
 
-    def surface_offset(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
+    # optional: the vector to the nearest boundary point (bodies.surface_offset falls back to the
+    # signed distance's gradient without it)
+    # def surface_offset(self, x, y) -> tuple[np.ndarray, np.ndarray]: ...
 
     @property
     def size(self) -> float: ...
@@ -244,6 +246,25 @@ class Polygon:
             k, outer = k + 1, inner
         return (np.concatenate(xs).astype(float), np.concatenate(ys).astype(float),
                 np.concatenate(vols).astype(float))
+
+
+def surface_offset(shape: Shape, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Vector from each point (body coordinates) to the nearest point of the shape's boundary.
+
+    The shape's own ``surface_offset`` where it has one (every shape here does); for a shape given
+    only by its signed distance phi, -phi grad(phi), with the gradient by central differences
+    (zero where the gradient vanishes, as at the centre of a disk)."""
+    own = getattr(shape, "surface_offset", None)
+    if own is not None:
+        return own(x, y)
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    eps = 1e-6 * max(float(getattr(shape, "size", 1.0)), 1e-12)
+    phi = shape.signed_distance(x, y)
+    gx = (shape.signed_distance(x + eps, y) - shape.signed_distance(x - eps, y)) / (2.0 * eps)
+    gy = (shape.signed_distance(x, y + eps) - shape.signed_distance(x, y - eps)) / (2.0 * eps)
+    norm = np.hypot(gx, gy)
+    k = np.where(norm > 0.5, -phi / np.where(norm > 0.5, norm, 1.0) ** 2, 0.0)
+    return k * gx, k * gy
 
 
 # --------------------------------------------------------------------------- motions

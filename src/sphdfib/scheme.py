@@ -20,6 +20,7 @@ import time
 import numpy as np
 from dataclasses import dataclass, field
 
+from .bodies import surface_offset
 from .case import Case
 from .dfib import BodyLoad, body_load, rigid_body_kinematics, smoothed_fluid_eta, state_array, virtual_force_sums
 from .geometry import WALL_SIDES, build_bodies, cell_grid
@@ -154,7 +155,7 @@ class DeltaSPHScheme:
                 ps.u_visc[sel] = ps.us[sel]
                 ps.v_visc[sel] = ps.vs[sel]
                 continue
-            ox, oy = b.shape.surface_offset(ps.x_ref[sel], ps.y_ref[sel])
+            ox, oy = surface_offset(b.shape, ps.x_ref[sel], ps.y_ref[sel])
             c, s = math.cos(states[k, 2]), math.sin(states[k, 2])
             ps.u_visc[sel] = ps.us[sel] - omega * (s * ox + c * oy)
             ps.v_visc[sel] = ps.vs[sel] + omega * (c * ox - s * oy)
