@@ -28,9 +28,8 @@ class Shape(Protocol):
 
     def fill(self, dx: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
 
-    # optional: the vector to the nearest boundary point (bodies.surface_offset falls back to the
-    # signed distance's gradient without it)
-    # def surface_offset(self, x, y) -> tuple[np.ndarray, np.ndarray]: ...
+    # A shape may also define surface_offset(x, y), the vector to the nearest boundary point;
+    # bodies.surface_offset falls back to the signed distance's gradient without it.
 
     @property
     def size(self) -> float: ...
@@ -177,23 +176,9 @@ class Polygon:
         x, y, vol = self.fill(min(self.size, 1.0) / 50.0)
         return float(np.sum(vol * (x**2 + y**2)) / np.sum(vol))
 
-    def signed_distance(self, x, y):
-        from matplotlib.path import Path as MplPath
-
+    def _nearest_edge_point(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Distance from each row of p to the polygon's edges, and the vector to that point."""
         v = self._v
-        p = np.column_stack([np.ravel(x), np.ravel(y)])
-        d = np.full(p.shape[0], np.inf)
-        for a, b in zip(v, np.roll(v, -1, axis=0)):
-            ab = b - a
-            t = np.clip(((p - a) @ ab) / (ab @ ab), 0.0, 1.0)
-            d = np.minimum(d, np.hypot(*(p - a - t[:, None] * ab).T))
-        inside = MplPath(v).contains_points(p)
-        return np.where(inside, -d, d).reshape(np.shape(x))
-
-    def surface_offset(self, x, y):
-        """Vector from each point to the nearest point of the polygon's edges."""
-        v = self._v
-        p = np.column_stack([np.ravel(x), np.ravel(y)])
         best = np.full(p.shape[0], np.inf)
         off = np.zeros_like(p)
         for a, b in zip(v, np.roll(v, -1, axis=0)):
@@ -204,6 +189,19 @@ class Polygon:
             nearer = d < best
             best = np.where(nearer, d, best)
             off[nearer] = q[nearer]
+        return best, off
+
+    def signed_distance(self, x, y):
+        from matplotlib.path import Path as MplPath
+
+        p = np.column_stack([np.ravel(x), np.ravel(y)])
+        d, _ = self._nearest_edge_point(p)
+        inside = MplPath(self._v).contains_points(p)
+        return np.where(inside, -d, d).reshape(np.shape(x))
+
+    def surface_offset(self, x, y):
+        """Vector from each point to the nearest point of the polygon's edges."""
+        _, off = self._nearest_edge_point(np.column_stack([np.ravel(x), np.ravel(y)]))
         return off[:, 0].reshape(np.shape(x)), off[:, 1].reshape(np.shape(x))
 
     def fill(self, dx: float):

@@ -79,7 +79,8 @@ class DeltaSPHScheme:
         self.adami_walls = n.wall_model == "adami" and bool(case.walls.present())
         self.extrapolate_bodies = n.body_viscous_velocity == "extrapolated" and bool(self.bodies)
         self.smoothed_eta = n.body_eta == "smoothed" and bool(self.bodies)
-        self._states_now: np.ndarray | None = None  # body states at the start of the step
+        # (t, body states at t): the states at t^{n+1} of one step are those at t^n of the next
+        self._states_at: tuple[float, np.ndarray] | None = None
         # delta+-SPH shifting: C_shift Ma (2h)^2 with Ma = U/c0 of the case (fixed, so the
         # result does not depend on the measured state), capped at 0.1 dx per step
         self.shift_coef = n.shifting * case.expected_speed / case.c0 * (2.0 * case.h) ** 2
@@ -143,7 +144,7 @@ class DeltaSPHScheme:
         point, u_s + omega x (x_surface - x), for the no-slip mirror of the wall pass; return
         whether any body turns. For bodies that only translate that velocity is u_s itself and
         nothing is written (physics/walls.py says why a turning body needs it)."""
-        states = self._states_now
+        states = self._states_at[1] if self._states_at is not None else None
         if states is None or not np.any(states[:, 5]):
             return False
         index = np.flatnonzero(ps.kind == BODY)
@@ -175,14 +176,15 @@ class DeltaSPHScheme:
     def step(self, ps: ParticleSet, t: float, dt: float) -> None:
         """Advance the particle set from t to t + dt."""
         timer, g = self.timer, self.grid
-        if self.extrapolate_bodies:
-            self._states_now = state_array(self.bodies, t)[0]
+        if self.extrapolate_bodies and (self._states_at is None or self._states_at[0] != t):
+            self._states_at = (t, state_array(self.bodies, t)[0])
         self.compute_rates(ps)
         t0 = time.perf_counter() if timer.enabled else 0.0
         # forced particles take the solid velocity at t^{n+1} in the corrector (method.md 8.5)
         self.set_wall_velocity(ps, t + dt)
         if self.bodies:
             states, after = state_array(self.bodies, t + dt)
+            self._states_at = (t + dt, states)
             rigid_body_kinematics(ps.kind, ps.body, ps.x_ref, ps.y_ref, states, ps.x, ps.y, ps.us, ps.vs, False,
                                   g.period_x, g.period_y)
             if self.smoothed_eta:

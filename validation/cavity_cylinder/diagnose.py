@@ -26,7 +26,9 @@ from pathlib import Path
 
 import numpy as np
 
-from sphdfib import load_case, open_run
+from compare import sph_coefficients
+
+from sphdfib import analytic, load_case, open_run
 from sphdfib.io.vtkhdf import read_step
 from sphdfib.post.fields import interpolate
 from sphdfib.sweep import run_or_reuse
@@ -81,8 +83,8 @@ def taylor_green_viscosity(dx: float, out: Path) -> dict:
     t, ke = np.asarray(ts["t"]), np.asarray(ts["kinetic_energy"])
     fit = t > TG_FIT_FROM
     rate = -np.polyfit(t[fit], np.log(ke[fit]), 1)[0]
-    # u ~ exp(-2 k^2 nu t) with k = 2 pi / L, so KE ~ exp(-4 k^2 nu t) = exp(-16 pi^2 nu t) for L = 1
-    nu_eff = rate / (16.0 * math.pi**2)
+    # the kinetic energy decays at twice the rate of the velocity, which is linear in nu
+    nu_eff = case.nu * rate / (2.0 * analytic.taylor_green_decay_rate(case.domain.length, case.nu))
     return {"spacing": dx, "particles": int(open_run(out).provenance["particles"]), "nu": case.nu,
             "nu_eff": float(nu_eff), "excess": float(nu_eff / case.nu - 1.0)}
 
@@ -99,9 +101,7 @@ def main() -> None:
     for dx in SPACINGS:
         run_dir = args.runs / f"re1000_dx{dx:g}"
         t, swirl = sph_swirl(run_dir)
-        ts = open_run(run_dir).timeseries()
-        tt = np.asarray(ts["t"])
-        cm = float(np.mean(np.asarray(ts["cylinder_Mz"])[tt >= 0.9 * tt[-1]]) / (0.5 * (2 * RADIUS) ** 2))
+        cm = sph_coefficients(run_dir)["cm"]
         rows.append({"solver": "SPH-DFIB", "resolution": f"dx = 1/{1 / dx:.0f}", "t": t, "swirl": swirl, "cm": cm})
     for n in args.cells:
         swirl = lbm_swirl(cached_lbm_field(1000.0, n, end, args.runs))
