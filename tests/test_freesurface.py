@@ -244,6 +244,37 @@ def test_dam_break_front_advances_slower_than_the_ritter_bound():
     assert Z[-1] > 1.3  # the front has moved by more than 12 spacings
 
 
+def test_forced_walls_do_not_hold_the_falling_column():
+    """Where the column falls away from the left wall, the water at the wall drops with it: no
+    fluid particle stays on the wall above 1.2 a at t = 2 sqrt(a/g) (T = 2.8), and none enters
+    it. Without the floor on the wall density (integrate.update_density_and_drift) ten particles
+    stayed up to y = 1.84 a and one was 0.16 dx inside the wall at this spacing."""
+    case = load_case(CASES / "dam_break.toml", ["numerics.spacing=0.04", "time.end=2.0"])
+    sim = Simulation(case)
+    assert sim.scheme.forced_walls
+    sim.run()
+    ps = sim.ps
+    fluid = ps.kind == FLUID
+    at_wall = fluid & (ps.x < 0.1)
+    assert ps.x[fluid].min() > 0.0
+    assert ps.y[at_wall].max() < 1.2
+
+
+def test_forced_wall_density_does_not_fall_below_rho0():
+    """The floor acts on forced wall particles only, and only when asked."""
+    from sphdfib.integrate import update_density_and_drift
+    from sphdfib.particles import WALL
+    n = 3
+    kind = np.array([WALL, FLUID, WALL])
+    rate = np.array([-1.0, -1.0, 1.0])
+    zeros = np.zeros(n)
+    for floor, expected in ((True, [1.0, 0.999, 1.001]), (False, [0.999, 0.999, 1.001])):
+        x, y, rho = np.arange(n, dtype=float), np.zeros(n), np.ones(n)
+        update_density_and_drift(x, y, zeros, zeros, rho, rate, kind, zeros, zeros, zeros, zeros, 0.1, 1e-3,
+                                 0.0, 0.0, floor)
+        assert rho == pytest.approx(expected, abs=1e-15)
+
+
 # ---------------------------------------------------------------------------- a whole run
 def test_freesurface_cylinder_run_writes_gauges_spectra_and_figures(tmp_path):
     """A short, coarse cylinder beneath the surface through the CLI: gauges.csv, the spectra of

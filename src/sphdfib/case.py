@@ -151,7 +151,8 @@ class Numerics(_Model):
     max_expected_speed: Positive | None = Field(
         None, description="largest expected flow speed; default: max of U_ref, wall speeds, sqrt(|g| depth)")
     wall_model: Literal["adami", "forced"] = Field(
-        "adami", description="walls: Adami et al. (2012) extrapolated no-slip, or plain forced particles")
+        "adami", description="walls: Adami et al. (2012) extrapolated no-slip, or plain forced particles (dynamic "
+        "boundaries, density kept at rho0 or above)")
     body_viscous_velocity: Literal["forced", "extrapolated"] = Field(
         "forced", description="velocity of body particles in the viscous term: the forced u_s (DFIB as in "
         "the slides) or Adami's extrapolated 2 u_s - u~ (no slip on the body surface)")

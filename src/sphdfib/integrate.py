@@ -38,7 +38,7 @@ def predict_and_force(u, v, ax, ay, eta, us, vs, fvx, fvy, dt):
 
 @njit(cache=True, parallel=True, fastmath=True)
 def update_density_and_drift(x, y, u, v, rho, density_rate, kind, shift_x, shift_y, grad_rho_x,
-                             grad_rho_y, max_shift, dt, period_x, period_y):
+                             grad_rho_y, max_shift, dt, period_x, period_y, wall_density_floor):
     """rho^{n+1} = rho^n + dt Drho/Dt and x^{n+1} = x^n + dt u^{n+1} + dr for fluid particles.
 
     dr is the particle-shifting displacement of pass 1, capped at ``max_shift`` per step. A
@@ -48,9 +48,19 @@ def update_density_and_drift(x, y, u, v, rho, density_rate, kind, shift_x, shift
     rho0 g H instead of 1.0 %).
     Forced particles are placed by their prescribed motion elsewhere (walls do not move).
     Periodic coordinates are wrapped back into [0, period).
+
+    With ``wall_density_floor`` (forced walls, whose density follows the continuity equation)
+    a wall particle's density is kept at rho0 or above, as DualSPHysics does for its dynamic
+    boundary particles. Why: where the fluid leaves a wall, at a contact line, the wall particles'
+    density falls below rho0 and their negative pressure holds fluid particles on the wall. In
+    the dam break (cases/dam_break.toml) particles left on the left wall by the falling column
+    stayed there at y = 1.5-1.7 a, sliding at 0.01-0.03 sqrt(g a) instead of falling, until one
+    was drawn half a spacing into the wall (validation/free_surface/README.md).
     """
     for i in prange(x.shape[0]):
         rho[i] += dt * density_rate[i]
+        if wall_density_floor and kind[i] == WALL and rho[i] < 1.0:
+            rho[i] = 1.0
         if kind[i] == FLUID:
             sx = shift_x[i]
             sy = shift_y[i]

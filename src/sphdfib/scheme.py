@@ -77,6 +77,7 @@ class DeltaSPHScheme:
         # without walls the wall pass would only copy u into u_visc: skipping it also spares its
         # compilation (2 s of a cold start) in doubly periodic cases
         self.adami_walls = n.wall_model == "adami" and bool(case.walls.present())
+        self.forced_walls = n.wall_model == "forced" and bool(case.walls.present())
         self.extrapolate_bodies = n.body_viscous_velocity == "extrapolated" and bool(self.bodies)
         self.smoothed_eta = n.body_eta == "smoothed" and bool(self.bodies)
         # (t, body states at t): the states at t^{n+1} of one step are those at t^n of the next
@@ -206,7 +207,7 @@ class DeltaSPHScheme:
             t0 = timer.mark("pass3", t0)
         update_density_and_drift(ps.x, ps.y, ps.u, ps.v, ps.rho, ps.density_rate, ps.kind,
                                  ps.shift_x, ps.shift_y, ps.grad_rho_x, ps.grad_rho_y, self.max_shift,
-                                 dt, g.period_x, g.period_y)
+                                 dt, g.period_x, g.period_y, self.forced_walls)
         if self.bodies:
             rigid_body_kinematics(ps.kind, ps.body, ps.x_ref, ps.y_ref, states, ps.x, ps.y, ps.us, ps.vs, True,
                                   g.period_x, g.period_y)
