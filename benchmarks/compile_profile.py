@@ -46,22 +46,27 @@ class Timer(event.Listener):
 
 event.register("numba:compile", Timer())
 from sphdfib import load_case
+from sphdfib.compilation import precompile
 from sphdfib.simulation import Simulation
+parallel = sys.argv[1] == "1"
+case = load_case(sys.argv[2], sys.argv[3:])
 t1, c1 = time.perf_counter(), time.process_time()
-case = load_case(sys.argv[1], sys.argv[2:])
+report = precompile(case) if parallel else {"processes": 0, "kernels": 0}
+tp, cp = time.perf_counter(), time.process_time()
 sim = Simulation(case)
 t2, c2 = time.perf_counter(), time.process_time()
 sim.advance()
 t3, c3 = time.perf_counter(), time.process_time()
-print(json.dumps({"import": [t1 - t0, c1 - c0], "build": [t2 - t1, c2 - c1], "first_step": [t3 - t2, c3 - c2],
-                  "particles": sim.ps.n, "functions": dict(exclusive)}))
+print(json.dumps({"import": [t1 - t0, c1 - c0], "precompile": [tp - t1, cp - c1], "build": [t2 - tp, c2 - cp],
+                  "first_step": [t3 - t2, c3 - c2], "particles": sim.ps.n, "functions": dict(exclusive),
+                  "processes": report["processes"], "kernels_ahead": report["kernels"]}))
 """
 
 
-def profile(case: Path, overrides: list[str], cache_dir: str) -> dict:
+def profile(case: Path, overrides: list[str], cache_dir: str, parallel: bool) -> dict:
     env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
-    out = subprocess.run([sys.executable, "-c", CHILD, str(case), *overrides], env=env, check=True,
-                         capture_output=True, text=True)
+    out = subprocess.run([sys.executable, "-c", CHILD, "1" if parallel else "0", str(case), *overrides], env=env,
+                         check=True, capture_output=True, text=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -71,23 +76,29 @@ def main() -> None:
     ap.add_argument("--set", action="append", default=None, dest="overrides", metavar="KEY=VALUE",
                     help="case overrides (default: numerics.spacing=0.05, a small case)")
     ap.add_argument("--top", type=int, default=12, help="functions to list")
+    ap.add_argument("--serial", action="store_true", help="without compilation.precompile (as before it existed)")
+    ap.add_argument("--compare", action="store_true", help="both ways, one after the other")
     args = ap.parse_args()
     overrides = ["numerics.spacing=0.05"] if args.overrides is None else args.overrides
     for case in args.case or DEFAULT_CASES:
-        with tempfile.TemporaryDirectory(prefix="sphdfib-numba-") as cache:
-            cold = profile(case, overrides, cache)
-            warm = profile(case, overrides, cache)
-        print(f"\n{case.name} ({cold['particles']} particles), seconds wall (CPU):")
-        for label, r in (("cold", cold), ("cached", warm)):
-            total = [sum(r[k][i] for k in ("import", "build", "first_step")) for i in (0, 1)]
-            print(f"  {label:7s} import {r['import'][0]:.2f} ({r['import'][1]:.2f})  build {r['build'][0]:.2f} "
-                  f"({r['build'][1]:.2f})  first step {r['first_step'][0]:.2f} ({r['first_step'][1]:.2f})  "
-                  f"total {total[0]:.2f} ({total[1]:.2f})")
-        funcs = sorted(cold["functions"].items(), key=lambda kv: -kv[1])
-        print(f"  compile, exclusive seconds: {sum(cold['functions'].values()):.2f} in {len(funcs)} functions")
-        for name, sec in funcs[: args.top]:
-            print(f"    {sec:6.2f}  {name}")
-
+        for parallel in ((False, True) if args.compare else (not args.serial,)):
+            with tempfile.TemporaryDirectory(prefix="sphdfib-numba-") as cache:
+                cold = profile(case, overrides, cache, parallel)
+                warm = profile(case, overrides, cache, parallel)
+            how = (f"precompile over {cold['processes']} processes ({cold['kernels_ahead']} kernels ahead)"
+                   if parallel else "compiled at first call, one process")
+            print(f"\n{case.name} ({cold['particles']} particles), {how}; seconds wall (CPU of this process),"
+                  " import including the case file:")
+            for label, r in (("cold", cold), ("cached", warm)):
+                phases = ("import", "precompile", "build", "first_step")
+                total = [sum(r[k][i] for k in phases) for i in (0, 1)]
+                print(f"  {label:7s} " + "  ".join(f"{k.replace('_', ' ')} {r[k][0]:.2f} ({r[k][1]:.2f})" for k in phases)
+                      + f"  total {total[0]:.2f} ({total[1]:.2f})")
+            funcs = sorted(cold["functions"].items(), key=lambda kv: -kv[1])
+            print(f"  compile in this process, exclusive seconds: {sum(cold['functions'].values()):.2f} "
+                  f"in {len(funcs)} functions")
+            for name, sec in funcs[: args.top]:
+                print(f"    {sec:6.2f}  {name}")
 
 if __name__ == "__main__":
     main()

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .case import Case
+from .compilation import precompile
 from .rundir import RunDirectory
 from .simulation import Simulation, SimulationDiverged
 
@@ -99,6 +100,7 @@ def run_case(case: Case, out: str | Path, *, resume: bool = False, overwrite: bo
     RunInterrupted on SIGINT/SIGTERM (after writing a checkpoint).
     """
     rd = RunDirectory(out, case, resume=resume, overwrite=overwrite, motions=motions)
+    precompile(case)  # a cold numba cache: compile the step on every core, not one kernel at a time
     sim = rd.start()
     show_bar = sys.stderr.isatty() if progress is None else progress
     prog = _Progress(sim, case.output.log_every, show_bar)

@@ -454,25 +454,18 @@ def run_point(case_toml: str, run_dir: str, threads: int, data_dir: str | None =
 
 
 def warm_numba_cache(case: Case) -> float:
-    """Compile (or load) the step once in this process, so that the workers load it from the cache."""
-    from .case import parse_case as _parse
+    """Compile (or load) the step once in this process, so that the workers load it from the cache:
+    the recorded kernels over every core (compilation.precompile), then two steps of a coarse copy
+    of the case for anything not recorded."""
+    from .compilation import coarse_copy, precompile
     from .simulation import Simulation
 
-    data = tomllib.loads(case.to_toml())
-    data.pop("probes", None)
-    dom = data.get("domain", {})
-    # a coarse copy of the case: same physics options, so the same specialisations compile
-    dx = max(float(data["numerics"]["spacing"]), min(dom.get("length", 1.0), dom.get("height", 1.0)) / 24)
-    for b in data.get("bodies", {}).values():
-        size = b.get("diameter") or min(b.get("width", 1e9), b.get("height", 1e9))
-        dx = min(dx, size / 8.0)
-    data["numerics"]["spacing"] = dx
-    data["numerics"].pop("time_step", None)
-    data["time"] = {"end": 1.0, "max_steps": 2}
     t0 = time.perf_counter()
     try:
-        sim = Simulation(_parse(data, "warm-up"))
-        sim.advance()
+        precompile(case)
+        sim = Simulation(coarse_copy(case))
+        while not sim.finished:
+            sim.advance()
     except Exception as exc:  # warming is an optimisation; the points will compile themselves
         log.warning("numba warm-up skipped: %s", exc)
     return time.perf_counter() - t0

@@ -1,0 +1,309 @@
+"""Compiling the step's numba kernels on every core at a cold start.
+
+numba compiles a kernel the first time it is called, one after the other in the order the step
+calls them, on one core: about 11-13 s for the first step after an install on the 2-core machine
+of benchmarks/README.md, most of it LLVM optimising the three parallel pair passes. The
+compilations are independent, so ``precompile`` hands them out over the cores instead: a few
+helper processes (``python -m sphdfib.compilation compile``) and this process each compile a
+share, the helpers write theirs to the numba cache, and the step then loads them from it.
+
+A kernel can only be compiled ahead of its first call if its argument types are known. They are
+recorded, per kind of case, in ``data/kernel_signatures.json`` by ``python -m sphdfib.compilation
+record`` (a developer's command: rerun it when a kernel's arguments change;
+tests/test_compilation.py fails until then). A kernel whose recorded types no longer match is
+simply compiled at its first call, as before: the recording can cost speed, never correctness.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import importlib
+import json
+import logging
+import os
+import pkgutil
+import subprocess
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+from .case import Case, load_case, parse_case
+
+log = logging.getLogger(__name__)
+
+SIGNATURES = Path(__file__).with_name("data") / "kernel_signatures.json"
+#: the bundled cases whose kernels are recorded (cases/<name>.toml in a source checkout)
+RECORDED_CASES = ("taylor_green", "couette", "cavity_re100", "quickstart", "cavity_cylinder_re100",
+                  "dam_break", "hydrostatic_tank", "freesurface_cylinder", "standing_wave")
+#: below this many seconds of compilation a helper process costs more than it saves
+MIN_PARALLEL_SECONDS = 2.0
+#: seconds a helper process takes to import numpy, numba and sphdfib before it compiles
+HELPER_START_UP = 1.0
+
+
+def step_features(case: Case) -> str:
+    """The options of a case that decide which kernels its step compiles, as a key: cases with
+    the same key call the same kernels with the same argument types."""
+    n = case.numerics
+    walls = bool(case.walls.present())
+    bodies = bool(case.bodies)
+    parts = [
+        f"walls={n.wall_model if walls else 'none'}",
+        f"bodies={n.body_viscous_velocity if bodies else 'none'}",
+        f"eta={n.body_eta if bodies else 'none'}",
+        f"damping={case.damping is not None and (case.damping.left > 0 or case.damping.right > 0)}",
+    ]
+    return ",".join(parts)
+
+
+def coarse_copy(case: Case, steps: int = 2) -> Case:
+    """A few-step copy of ``case`` at a spacing of about 1/24 of the domain (8 spacings across
+    its smallest body): the same options, so the same kernels with the same types compile, at a
+    fraction of the build time."""
+    data = tomllib.loads(case.to_toml())
+    data.pop("probes", None)
+    if "tank" in data:  # the tank derives these from the spacing: let it derive them again
+        for key in ("length", "height", "fill_height"):
+            data.get("domain", {}).pop(key, None)
+        data.pop("damping", None)
+        for b in data.get("bodies", {}).values():
+            b.pop("centre", None)
+    dom = data.get("domain", {})
+    dx = max(float(data["numerics"]["spacing"]), min(dom.get("length", 1.0), dom.get("height", 1.0)) / 24)
+    for b in data.get("bodies", {}).values():
+        size = b.get("diameter") or min(b.get("width", 1e9), b.get("height", 1e9))
+        dx = min(dx, size / 8.0)
+    for periodic, key in (("periodic_x", "length"), ("periodic_y", "height")):
+        if dom.get(periodic) and key in dom:  # a whole number of spacings across a periodic side
+            dx = dom[key] / max(1, round(dom[key] / dx))
+    data["numerics"]["spacing"] = dx
+    data["numerics"].pop("time_step", None)
+    data["time"] = {"end": 1.0, "max_steps": steps}
+    return parse_case(data, f"{case.case.name} (compilation copy)")
+
+
+def _dispatchers():
+    """Every numba dispatcher defined in the sphdfib package, by ``module:name``."""
+    from numba.core.registry import CPUDispatcher
+
+    import sphdfib
+
+    found = {}
+    for info in pkgutil.walk_packages(sphdfib.__path__, "sphdfib."):
+        if info.name.endswith(("__main__", ".cli")):
+            continue
+        module = importlib.import_module(info.name)
+        for name, obj in vars(module).items():
+            if isinstance(obj, CPUDispatcher) and obj.__module__ == module.__name__:
+                found[f"{module.__name__}:{name}"] = obj
+    return found
+
+
+def _dispatcher(key: str):
+    module, name = key.split(":")
+    return getattr(importlib.import_module(module), name)
+
+
+def _types(signature: str) -> tuple:
+    import numba.core.types as nt
+
+    return eval(signature, {"__builtins__": {}}, vars(nt))  # a repr written by ``record``, not user input
+
+
+# ---------------------------------------------------------------------------- recording
+def used_kernels(case: Case) -> tuple[list[dict], dict[str, float]]:
+    """Run the first steps of a coarse copy of ``case`` in this process and return the kernels
+    this process then holds, [{kernel, signature}], and numba's exclusive compile seconds per
+    kernel. Meant for a fresh process (``python -m sphdfib.compilation used``): the list is then
+    what the case's step calls, and with an empty numba cache the seconds are its cold start."""
+    from numba.core import event
+
+    from .simulation import Simulation
+
+    seconds: dict[str, float] = collections.defaultdict(float)
+    stack: list[float] = []
+
+    class Timer(event.Listener):
+        def on_start(self, ev):
+            stack.append(time.perf_counter())
+
+        def on_end(self, ev):
+            took = time.perf_counter() - stack.pop()
+            py = ev.data["dispatcher"].py_func
+            seconds[f"{py.__module__}:{py.__name__}"] += took
+            for i in range(len(stack)):  # exclusive: the enclosing compilations start later by as much
+                stack[i] += took
+
+    with event.install_listener("numba:compile", Timer()):
+        sim = Simulation(coarse_copy(case))
+        while not sim.finished:
+            sim.advance()
+    entries = [{"kernel": name, "signature": repr(sig)}
+               for name, d in sorted(_dispatchers().items()) for sig in d.signatures]
+    return entries, dict(seconds)
+
+
+def _used_in_subprocess(case_file: Path, cache_dir: str | None = None) -> dict:
+    env = dict(os.environ)
+    if cache_dir is not None:
+        env["NUMBA_CACHE_DIR"] = cache_dir
+    out = subprocess.run([sys.executable, "-m", "sphdfib.compilation", "used", str(case_file)],
+                         env=env, check=True, capture_output=True, text=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def record(case_files: list[Path]) -> dict:
+    """{features: [{kernel, signature, seconds}]} for the given case files, each run in a fresh
+    process with an empty numba cache (about 15 s per case on 2 cores)."""
+    import tempfile
+
+    table: dict[str, list] = {}
+    for path in case_files:
+        with tempfile.TemporaryDirectory(prefix="sphdfib-numba-") as tmp:
+            try:
+                got = _used_in_subprocess(path, tmp)
+            except subprocess.CalledProcessError as exc:
+                raise RuntimeError(f"{path.name}: its coarse copy did not run:\n{exc.stderr[-2000:]}") from None
+        entries = table.setdefault(got["features"], [])
+        known = {(e["kernel"], e["signature"]) for e in entries}
+        for e in got["kernels"]:
+            if (e["kernel"], e["signature"]) not in known:
+                entries.append({**e, "seconds": round(got["seconds"].get(e["kernel"], 0.0), 3)})
+    for entries in table.values():
+        entries.sort(key=lambda e: (-e["seconds"], e["kernel"], e["signature"]))
+    return table
+
+
+def recorded(features: str, path: Path = SIGNATURES) -> list[dict]:
+    """The kernels recorded for cases with these features; for an unrecorded combination, those
+    every recorded kind of case calls (the core of the step)."""
+    if not path.is_file():
+        return []
+    table = json.loads(path.read_text())
+    if features in table:
+        return table[features]
+    sets = [{(e["kernel"], e["signature"]) for e in entries} for entries in table.values()]
+    common = set.intersection(*sets) if sets else set()
+    first = next(iter(table.values()), [])
+    return [e for e in first if (e["kernel"], e["signature"]) in common]
+
+
+# ---------------------------------------------------------------------------- compiling
+def is_cached(d, types: tuple) -> bool:
+    """Whether numba's cache holds ``d`` compiled for ``types`` (for the current source)."""
+    cache = d._cache  # numba's FunctionCache; the lookup below is the one Dispatcher.compile does
+    index = cache._cache_file._load_index()
+    return cache._index_key(types, d.targetctx.codegen()) in index
+
+
+def cold(entries: list[dict]) -> list[dict]:
+    """The entries not in the numba cache yet (none if the cache cannot be inspected)."""
+    todo = []
+    for e in entries:
+        try:
+            d = _dispatcher(e["kernel"])
+            if not is_cached(d, _types(e["signature"])):
+                todo.append(e)
+        except Exception as exc:  # an unknown kernel or a numba without these internals
+            log.debug("precompile: %s not checked (%s)", e["kernel"], exc)
+    return todo
+
+
+def compile_entries(entries: list[dict]) -> int:
+    """Compile each entry (or load it from the cache); returns how many compiled without error."""
+    done = 0
+    for e in entries:
+        try:
+            _dispatcher(e["kernel"]).compile(_types(e["signature"]))
+            done += 1
+        except Exception as exc:  # its first call will compile it (or report the real error)
+            log.debug("precompile: %s not compiled ahead (%s)", e["kernel"], exc)
+    return done
+
+
+def shares(entries: list[dict], n: int, start_up: float = 0.0) -> list[list[dict]]:
+    """Split the entries into ``n`` shares that finish together, longest first: the first share
+    is this process's, the others start ``start_up`` seconds later (a helper's imports)."""
+    bins: list[list[dict]] = [[] for _ in range(n)]
+    load = [0.0] + [start_up] * (n - 1)
+    for e in sorted(entries, key=lambda e: -e["seconds"]):
+        k = load.index(min(load))
+        bins[k].append(e)
+        load[k] += e["seconds"]
+    return bins
+
+
+def _usable_cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def precompile(case: Case, workers: int | None = None) -> dict:
+    """Compile the kernels ``case``'s step will call that the numba cache lacks, over ``workers``
+    processes (this one included; default: the cores, at most 4). Returns what it did:
+    {kernels, seconds, processes}. Does nothing (in about 0.1 s) when the cache is warm."""
+    try:
+        return _precompile(case, workers)
+    except Exception as exc:  # an optimisation: the step compiles what it needs at its first call
+        log.warning("precompile skipped: %s", exc)
+        return {"kernels": 0, "processes": 0, "seconds": 0.0}
+
+
+def _precompile(case: Case, workers: int | None) -> dict:
+    t0 = time.perf_counter()
+    todo = cold(recorded(step_features(case)))
+    report = {"kernels": len(todo), "processes": 1, "seconds": 0.0}
+    if not todo:
+        return report
+    cores = workers or min(4, _usable_cores())
+    total = sum(e["seconds"] for e in todo)
+    n = max(1, min(cores, len(todo), int(total // MIN_PARALLEL_SECONDS) or 1))
+    parts = shares(todo, n, HELPER_START_UP)
+    helpers = []
+    for part in parts[1:]:
+        helpers.append(subprocess.Popen(
+            [sys.executable, "-m", "sphdfib.compilation", "compile", json.dumps(part)],
+            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE))
+    compile_entries(parts[0])
+    t_own = time.perf_counter()
+    for p in helpers:
+        _, err = p.communicate()
+        if p.returncode != 0:  # its kernels compile at their first call instead
+            log.warning("precompile helper failed (exit %d): %s", p.returncode, err.decode(errors="replace")[-500:])
+    t_end = time.perf_counter()
+    report.update(processes=n, seconds=t_end - t0, own_seconds=t_own - t0, waited_seconds=t_end - t_own)
+    log.info("compiled %d kernels in %.1f s over %d processes (numba cache was cold)", len(todo),
+             report["seconds"], n)
+    return report
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(prog="python -m sphdfib.compilation", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest="command", required=True)
+    c = sub.add_parser("compile", help="compile the given entries (precompile's helper)")
+    c.add_argument("entries", help="JSON list of {kernel, signature}")
+    u = sub.add_parser("used", help="print, as JSON, the kernels a coarse copy of CASE calls")
+    u.add_argument("case", type=Path)
+    r = sub.add_parser("record", help=f"record the kernels of the bundled cases into {SIGNATURES.name}")
+    r.add_argument("--cases-dir", type=Path, default=Path(__file__).resolve().parents[2] / "cases")
+    r.add_argument("--out", type=Path, default=SIGNATURES)
+    args = ap.parse_args(argv)
+    if args.command == "compile":
+        compile_entries(json.loads(args.entries))
+    elif args.command == "used":
+        case = load_case(args.case)
+        kernels, seconds = used_kernels(case)
+        print(json.dumps({"features": step_features(case), "kernels": kernels, "seconds": seconds}))
+    else:
+        table = record([args.cases_dir / f"{name}.toml" for name in RECORDED_CASES])
+        args.out.write_text(json.dumps(table, indent=1) + "\n")
+        print(f"{sum(len(v) for v in table.values())} kernel signatures for {len(table)} kinds of case in {args.out}")
+
+
+if __name__ == "__main__":
+    main()
