@@ -154,8 +154,9 @@ class Numerics(_Model):
         "adami", description="walls: Adami et al. (2012) extrapolated no-slip, or plain forced particles (dynamic "
         "boundaries, density kept at rho0 or above)")
     body_viscous_velocity: Literal["forced", "extrapolated"] = Field(
-        "forced", description="velocity of body particles in the viscous term: the forced u_s (DFIB as in "
-        "the slides) or Adami's extrapolated 2 u_s - u~ (no slip on the body surface)")
+        "extrapolated", description="velocity of body particles in the viscous term: Adami's extrapolated "
+        "2 u_s - u~ (no slip on the body surface; every validation uses it) or the forced u_s (DFIB as in the "
+        "source's slides: the Dütsch drag 40 % low at D/dx = 10, the Couette torque 17 % low at D/dx = 20)")
     body_eta: Literal["sharp", "smoothed"] = Field(
         "sharp", description="volume of solid of the forcing: sharp (eta = 1 on body particles, 0 on fluid) or "
         "smoothed, eta = clip(0.5 - phi/dx, 0, 1) from the signed distance phi, which also forces the fluid "
