@@ -11,7 +11,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .case import Case
-from .compilation import precompile
 from .rundir import RunDirectory
 from .simulation import Simulation, SimulationDiverged
 
@@ -100,6 +99,8 @@ def run_case(case: Case, out: str | Path, *, resume: bool = False, overwrite: bo
     RunInterrupted on SIGINT/SIGTERM (after writing a checkpoint).
     """
     rd = RunDirectory(out, case, resume=resume, overwrite=overwrite, motions=motions)
+    from .compilation import precompile  # here, so that ``python -m sphdfib.compilation`` runs it only once
+
     precompile(case)  # a cold numba cache: compile the step on every core, not one kernel at a time
     sim = rd.start()
     show_bar = sys.stderr.isatty() if progress is None else progress
