@@ -27,24 +27,12 @@ ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_CASES = [ROOT / "cases" / "taylor_green.toml", ROOT / "cases" / "quickstart.toml"]
 
 CHILD = r"""
-import collections, json, sys, time
+import json, sys, time
 t0, c0 = time.perf_counter(), time.process_time()
 from numba.core import event
-exclusive = collections.defaultdict(float)
-stack = []
-
-class Timer(event.Listener):
-    def on_start(self, ev):
-        stack.append((ev.data["dispatcher"].py_func.__qualname__, time.perf_counter()))
-
-    def on_end(self, ev):
-        name, start = stack.pop()
-        dt = time.perf_counter() - start
-        exclusive[name] += dt
-        if stack:  # time inside a nested compile belongs to the nested function
-            exclusive[stack[-1][0]] -= dt
-
-event.register("numba:compile", Timer())
+from sphdfib.compilation import CompileTimer  # importing sphdfib compiles nothing
+timer = CompileTimer()
+event.register("numba:compile", timer.listener())
 from sphdfib import load_case
 from sphdfib.compilation import precompile
 from sphdfib.simulation import Simulation
@@ -58,7 +46,8 @@ t2, c2 = time.perf_counter(), time.process_time()
 sim.advance()
 t3, c3 = time.perf_counter(), time.process_time()
 print(json.dumps({"import": [t1 - t0, c1 - c0], "precompile": [tp - t1, cp - c1], "build": [t2 - tp, c2 - cp],
-                  "first_step": [t3 - t2, c3 - c2], "particles": sim.ps.n, "functions": dict(exclusive),
+                  "first_step": [t3 - t2, c3 - c2], "particles": sim.ps.n,
+                  "functions": {k.split(":")[1]: v for k, v in timer.seconds.items()},
                   "processes": report["processes"], "kernels_ahead": report["kernels"]}))
 """
 

@@ -12,7 +12,8 @@ from pathlib import Path
 import pytest
 
 from sphdfib.case import load_case
-from sphdfib.compilation import coarse_copy, recorded, shares, step_features
+from sphdfib.compilation import SIGNATURES, _types, coarse_copy, recorded, shares, step_features, used_in_subprocess
+from sphdfib.simulation import Simulation
 
 CASES = Path(__file__).resolve().parents[1] / "cases"
 
@@ -23,9 +24,7 @@ def test_recorded_kernels_are_those_the_step_calls(name):
     data/kernel_signatures.json under the case's features. Fails when a kernel's arguments change
     until ``python -m sphdfib.compilation record`` is rerun."""
     case = load_case(CASES / f"{name}.toml")
-    out = subprocess.run([sys.executable, "-m", "sphdfib.compilation", "used", str(CASES / f"{name}.toml")],
-                         check=True, capture_output=True, text=True).stdout
-    used = {(e["kernel"], e["signature"]) for e in json.loads(out.strip().splitlines()[-1])["kernels"]}
+    used = {(e["kernel"], e["signature"]) for e in used_in_subprocess(CASES / f"{name}.toml", None)["kernels"]}
     have = {(e["kernel"], e["signature"]) for e in recorded(step_features(case))}
     missing = sorted(k for k, _ in used - have)
     assert not missing, f"not recorded (rerun python -m sphdfib.compilation record): {missing}"
@@ -65,13 +64,22 @@ def test_precompile_from_an_empty_cache_leaves_nothing_to_the_first_step(tmp_pat
     assert got["compiled_in_first_step"] == []
 
 
-def test_shares_balance_the_recorded_seconds_and_allow_for_the_helpers_start_up():
-    entries = [{"kernel": f"k{i}", "seconds": s} for i, s in enumerate([3.0, 2.5, 2.0, 1.0, 0.5, 0.5, 0.5])]
+def test_every_recorded_signature_rebuilds_its_types():
+    table = json.loads(SIGNATURES.read_text())
+    for entries in table.values():
+        for e in entries:
+            types = _types(e["signature"])
+            assert isinstance(types, tuple) and repr(types) == e["signature"]
+
+
+def test_shares_balance_the_recorded_seconds_and_keep_a_kernels_signatures_together():
+    entries = [{"kernel": f"k{i}", "seconds": s} for i, s in enumerate([3.0, 2.5, 2.0, 1.0, 0.5, 0.5])]
+    entries += [{"kernel": "k5", "seconds": 0.25}, {"kernel": "k5", "seconds": 0.25}]  # two signatures
     a, b = shares(entries, 2, start_up=1.0)
     load = [sum(e["seconds"] for e in a), 1.0 + sum(e["seconds"] for e in b)]
     assert sorted(e["kernel"] for e in a + b) == sorted(e["kernel"] for e in entries)
     assert abs(load[0] - load[1]) <= 0.5
-    assert load[0] > load[1] - 1.0  # this process, with no start-up, takes the larger share
+    assert {e["kernel"] for e in a}.isdisjoint({e["kernel"] for e in b})
 
 
 @pytest.mark.parametrize("name", ["standing_wave", "freesurface_cylinder", "taylor_green", "quickstart"])
@@ -83,3 +91,4 @@ def test_coarse_copy_keeps_the_options_and_builds(name):
     assert step_features(copy) == step_features(case)
     assert copy.numerics.spacing >= case.numerics.spacing
     assert copy.time.max_steps == 2
+    assert Simulation(copy).ps.n < 40000  # the free-surface tank is 72 D long

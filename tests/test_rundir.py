@@ -69,6 +69,26 @@ def test_refuses_to_overwrite_and_resume_needs_a_run(tmp_path):
         run(changed, tmp_path / "tg", resume=True, progress=False)
 
 
+def test_body_options_do_not_stop_the_resume_of_a_case_without_bodies(tmp_path, monkeypatch):
+    """A run without bodies, saved with another value of a body-only option (as every run saved
+    before its default changed), resumes; a changed body option of a case with bodies is refused,
+    and is refused before anything is compiled."""
+    import sphdfib.compilation
+
+    case = load_case(CASES / "taylor_green.toml", TINY_TG)
+    run(load_case(CASES / "taylor_green.toml", TINY_TG + ['numerics.body_viscous_velocity="forced"']),
+        tmp_path / "tg", progress=False)
+    res = run(load_case(CASES / "taylor_green.toml", TINY_TG[1:] + ["time.end=0.08"]), tmp_path / "tg",
+              resume=True, progress=False)
+    assert res.t >= 0.08 and case.numerics.body_viscous_velocity == "extrapolated"
+    body = ["time.end=0.02", 'bodies.cylinder.motion.type="fixed"', "output.particles_at_phases=[]"]
+    run(load_case(CASES / "quickstart.toml", body), tmp_path / "qs", progress=False)
+    monkeypatch.setattr(sphdfib.compilation, "precompile", lambda *a, **k: pytest.fail("compiled before refusing"))
+    with pytest.raises(RunDirectoryError, match="numerics.body_viscous_velocity"):
+        run(load_case(CASES / "quickstart.toml", body + ['numerics.body_viscous_velocity="forced"']),
+            tmp_path / "qs", resume=True, progress=False)
+
+
 @pytest.mark.parametrize("stop_step, sig", [(22, signal.SIGINT), (20, signal.SIGTERM)])  # between outputs, on one
 def test_resume_after_sigint_or_sigterm_is_bit_for_bit(tmp_path, monkeypatch, stop_step, sig):
     case = load_case(CASES / "taylor_green.toml", TINY_TG)

@@ -318,6 +318,10 @@ class ProbeSpec(_Model):
         return self
 
 
+#: numerics fields that a case without bodies does not use
+BODY_ONLY_NUMERICS = ("body_viscous_velocity", "body_eta")
+
+
 class Case(_Model):
     case: CaseInfo = CaseInfo()
     domain: Domain = Domain()
@@ -568,6 +572,16 @@ class Case(_Model):
         return int(math.ceil(2.0 * self.numerics.h_over_dx - 1e-9))
 
     # ---------------------------------------------------------------- I/O
+    def comparable(self) -> dict:
+        """The case as JSON data for comparing two cases (resume, sweep reuse): without the
+        numerics fields that only apply to bodies when it has none, so that a change of their
+        default does not make a run without bodies look different."""
+        data = self.model_dump(mode="json")
+        if not self.bodies:
+            for key in BODY_ONLY_NUMERICS:
+                data["numerics"].pop(key, None)
+        return data
+
     def to_toml(self) -> str:
         return dict_to_toml(self.model_dump(mode="json", exclude_none=True))
 

@@ -1,11 +1,16 @@
 """Compiling the step's numba kernels on every core at a cold start.
 
 numba compiles a kernel the first time it is called, one after the other in the order the step
-calls them, on one core: about 11-13 s for the first step after an install on the 2-core machine
-of benchmarks/README.md, most of it LLVM optimising the three parallel pair passes. The
-compilations are independent, so ``precompile`` hands them out over the cores instead: a few
-helper processes (``python -m sphdfib.compilation compile``) and this process each compile a
+calls them, on one core: 12-16 s for the first step after an install on the 2-core machine of
+benchmarks/README.md, most of it LLVM optimising the three parallel pair passes. The
+compilations are independent, so ``precompile`` hands them out over the run's threads instead: a
+few helper processes (``python -m sphdfib.compilation compile``) and this process each compile a
 share, the helpers write theirs to the numba cache, and the step then loads them from it.
+
+numba updates a function's cache index by reading, extending and rewriting it, with no lock, so
+two processes saving two signatures of one function at once can lose one or give both the same
+data file. While compiling ahead, every process therefore holds a file lock around numba's cache
+reads and writes (``_locked_cache``), and all signatures of a kernel go to the same process.
 
 A kernel can only be compiled ahead of its first call if its argument types are known. They are
 recorded, per kind of case, in ``data/kernel_signatures.json`` by ``python -m sphdfib.compilation
@@ -64,12 +69,6 @@ def coarse_copy(case: Case, steps: int = 2) -> Case:
     fraction of the build time."""
     data = tomllib.loads(case.to_toml())
     data.pop("probes", None)
-    if "tank" in data:  # the tank derives these from the spacing: let it derive them again
-        for key in ("length", "height", "fill_height"):
-            data.get("domain", {}).pop(key, None)
-        data.pop("damping", None)
-        for b in data.get("bodies", {}).values():
-            b.pop("centre", None)
     dom = data.get("domain", {})
     dx = max(float(data["numerics"]["spacing"]), min(dom.get("length", 1.0), dom.get("height", 1.0)) / 24)
     for b in data.get("bodies", {}).values():
@@ -78,6 +77,12 @@ def coarse_copy(case: Case, steps: int = 2) -> Case:
     for periodic, key in (("periodic_x", "length"), ("periodic_y", "height")):
         if dom.get(periodic) and key in dom:  # a whole number of spacings across a periodic side
             dx = dom[key] / max(1, round(dom[key] / dx))
+    if "tank" in data:  # the tank derives these from the spacing: let it derive them again
+        for key in ("length", "height", "fill_height"):
+            dom.pop(key, None)
+        data.pop("damping", None)
+        for b in data.get("bodies", {}).values():
+            b.pop("centre", None)
     data["numerics"]["spacing"] = dx
     data["numerics"].pop("time_step", None)
     data["time"] = {"end": 1.0, "max_steps": steps}
@@ -107,45 +112,66 @@ def _dispatcher(key: str):
 
 
 def _types(signature: str) -> tuple:
+    """The argument types of a signature ``record`` wrote as its repr (not user input)."""
     import numba.core.types as nt
 
-    return eval(signature, {"__builtins__": {}}, vars(nt))  # a repr written by ``record``, not user input
+    names = dict(vars(nt), bool=nt.boolean)  # ``bool`` is numba's repr of boolean, not a name in every numba
+    return eval(signature, {"__builtins__": {}}, names)
 
 
 # ---------------------------------------------------------------------------- recording
+class CompileTimer:
+    """A numba compile-event listener: ``seconds[module:name]``, exclusive of the functions each
+    compilation compiles in turn (benchmarks/compile_profile.py uses it too)."""
+
+    def __init__(self):
+        self.seconds: dict[str, float] = collections.defaultdict(float)
+        self._stack: list[float] = []
+
+    def listener(self):
+        from numba.core import event
+
+        timer = self
+
+        class _Listener(event.Listener):
+            def on_start(self, ev):
+                timer._stack.append(time.perf_counter())
+
+            def on_end(self, ev):
+                took = time.perf_counter() - timer._stack.pop()
+                py = ev.data["dispatcher"].py_func
+                timer.seconds[f"{py.__module__}:{py.__name__}"] += took
+                for i in range(len(timer._stack)):  # the enclosing compilations exclude it
+                    timer._stack[i] += took
+
+        return _Listener()
+
+
 def used_kernels(case: Case) -> tuple[list[dict], dict[str, float]]:
     """Run the first steps of a coarse copy of ``case`` in this process and return the kernels
     this process then holds, [{kernel, signature}], and numba's exclusive compile seconds per
     kernel. Meant for a fresh process (``python -m sphdfib.compilation used``): the list is then
-    what the case's step calls, and with an empty numba cache the seconds are its cold start."""
+    what the case's step calls, and with an empty numba cache the seconds are its cold start.
+    Signatures with literal arguments (helpers that the passes call with constants) are left out:
+    they compile within their callers, and their types cannot be rebuilt from a repr."""
     from numba.core import event
 
     from .simulation import Simulation
 
-    seconds: dict[str, float] = collections.defaultdict(float)
-    stack: list[float] = []
-
-    class Timer(event.Listener):
-        def on_start(self, ev):
-            stack.append(time.perf_counter())
-
-        def on_end(self, ev):
-            took = time.perf_counter() - stack.pop()
-            py = ev.data["dispatcher"].py_func
-            seconds[f"{py.__module__}:{py.__name__}"] += took
-            for i in range(len(stack)):  # exclusive: the enclosing compilations start later by as much
-                stack[i] += took
-
-    with event.install_listener("numba:compile", Timer()):
+    timer = CompileTimer()
+    with event.install_listener("numba:compile", timer.listener()):
         sim = Simulation(coarse_copy(case))
         while not sim.finished:
             sim.advance()
     entries = [{"kernel": name, "signature": repr(sig)}
-               for name, d in sorted(_dispatchers().items()) for sig in d.signatures]
-    return entries, dict(seconds)
+               for name, d in sorted(_dispatchers().items()) for sig in d.signatures
+               if "Literal" not in repr(sig)]
+    return entries, dict(timer.seconds)
 
 
-def _used_in_subprocess(case_file: Path, cache_dir: str | None = None) -> dict:
+def used_in_subprocess(case_file: Path, cache_dir: str | None) -> dict:
+    """``used_kernels`` of ``case_file`` in a fresh process: {features, kernels, seconds}, with
+    ``cache_dir`` as its NUMBA_CACHE_DIR (None: this process's cache)."""
     env = dict(os.environ)
     if cache_dir is not None:
         env["NUMBA_CACHE_DIR"] = cache_dir
@@ -156,21 +182,24 @@ def _used_in_subprocess(case_file: Path, cache_dir: str | None = None) -> dict:
 
 def record(case_files: list[Path]) -> dict:
     """{features: [{kernel, signature, seconds}]} for the given case files, each run in a fresh
-    process with an empty numba cache (about 15 s per case on 2 cores)."""
+    process with an empty numba cache (about 15 s per case on 2 cores). A kernel's compile
+    seconds are shared equally by its signatures."""
     import tempfile
 
     table: dict[str, list] = {}
     for path in case_files:
         with tempfile.TemporaryDirectory(prefix="sphdfib-numba-") as tmp:
             try:
-                got = _used_in_subprocess(path, tmp)
+                got = used_in_subprocess(path, tmp)
             except subprocess.CalledProcessError as exc:
                 raise RuntimeError(f"{path.name}: its coarse copy did not run:\n{exc.stderr[-2000:]}") from None
         entries = table.setdefault(got["features"], [])
         known = {(e["kernel"], e["signature"]) for e in entries}
+        count = collections.Counter(e["kernel"] for e in got["kernels"])
         for e in got["kernels"]:
             if (e["kernel"], e["signature"]) not in known:
-                entries.append({**e, "seconds": round(got["seconds"].get(e["kernel"], 0.0), 3)})
+                seconds = got["seconds"].get(e["kernel"], 0.0) / count[e["kernel"]]
+                entries.append({**e, "seconds": round(seconds, 3)})
     for entries in table.values():
         entries.sort(key=lambda e: (-e["seconds"], e["kernel"], e["signature"]))
     return table
@@ -191,6 +220,42 @@ def recorded(features: str, path: Path = SIGNATURES) -> list[dict]:
 
 
 # ---------------------------------------------------------------------------- compiling
+_LOCK_INSTALLED = False
+
+
+def _locked_cache() -> bool:
+    """Make numba's cache-index updates in this process hold an exclusive file lock on the cache
+    directory, so that processes compiling at once cannot interleave their read-modify-write of
+    an index. Returns False where that cannot be done (no fcntl, or a numba without
+    ``IndexDataCacheFile.save/load``): then nothing is compiled in parallel."""
+    global _LOCK_INSTALLED
+    if _LOCK_INSTALLED:
+        return True
+    try:
+        import fcntl
+
+        from numba.core.caching import IndexDataCacheFile
+        original_save, original_load = IndexDataCacheFile.save, IndexDataCacheFile.load
+    except (ImportError, AttributeError):
+        return False
+
+    def locked(method):
+        def wrapper(self, *args, **kwargs):
+            os.makedirs(self._cache_path, exist_ok=True)
+            with open(os.path.join(self._cache_path, ".sphdfib-cache.lock"), "a") as lock:
+                fcntl.flock(lock, fcntl.LOCK_EX)
+                try:
+                    return method(self, *args, **kwargs)
+                finally:
+                    fcntl.flock(lock, fcntl.LOCK_UN)
+        return wrapper
+
+    IndexDataCacheFile.save = locked(original_save)
+    IndexDataCacheFile.load = locked(original_load)
+    _LOCK_INSTALLED = True
+    return True
+
+
 def is_cached(d, types: tuple) -> bool:
     """Whether numba's cache holds ``d`` compiled for ``types`` (for the current source)."""
     cache = d._cache  # numba's FunctionCache; the lookup below is the one Dispatcher.compile does
@@ -207,7 +272,7 @@ def cold(entries: list[dict]) -> list[dict]:
             if not is_cached(d, _types(e["signature"])):
                 todo.append(e)
         except Exception as exc:  # an unknown kernel or a numba without these internals
-            log.debug("precompile: %s not checked (%s)", e["kernel"], exc)
+            log.warning("precompile: %s not checked (%s); it compiles at its first call", e["kernel"], exc)
     return todo
 
 
@@ -219,19 +284,23 @@ def compile_entries(entries: list[dict]) -> int:
             _dispatcher(e["kernel"]).compile(_types(e["signature"]))
             done += 1
         except Exception as exc:  # its first call will compile it (or report the real error)
-            log.debug("precompile: %s not compiled ahead (%s)", e["kernel"], exc)
+            log.warning("precompile: %s not compiled ahead (%s)", e["kernel"], exc)
     return done
 
 
 def shares(entries: list[dict], n: int, start_up: float = 0.0) -> list[list[dict]]:
-    """Split the entries into ``n`` shares that finish together, longest first: the first share
-    is this process's, the others start ``start_up`` seconds later (a helper's imports)."""
+    """Split the entries into ``n`` shares that finish together, longest first, with all the
+    signatures of a kernel in one share: the first share is this process's, the others start
+    ``start_up`` seconds later (a helper's imports)."""
+    kernels: dict[str, list[dict]] = collections.defaultdict(list)
+    for e in entries:
+        kernels[e["kernel"]].append(e)
     bins: list[list[dict]] = [[] for _ in range(n)]
     load = [0.0] + [start_up] * (n - 1)
-    for e in sorted(entries, key=lambda e: -e["seconds"]):
+    for group in sorted(kernels.values(), key=lambda g: -sum(e["seconds"] for e in g)):
         k = load.index(min(load))
-        bins[k].append(e)
-        load[k] += e["seconds"]
+        bins[k].extend(group)
+        load[k] += sum(e["seconds"] for e in group)
     return bins
 
 
@@ -244,8 +313,9 @@ def _usable_cores() -> int:
 
 def precompile(case: Case, workers: int | None = None) -> dict:
     """Compile the kernels ``case``'s step will call that the numba cache lacks, over ``workers``
-    processes (this one included; default: the cores, at most 4). Returns what it did:
-    {kernels, seconds, processes}. Does nothing (in about 0.1 s) when the cache is warm."""
+    processes, this one included (default: the numba threads a run here uses, at most 4 and at
+    most the usable cores). Returns {kernels (compiled ahead), processes, seconds}. With a warm
+    cache it only looks at the cache (about 0.01 s) and starts nothing."""
     try:
         return _precompile(case, workers)
     except Exception as exc:  # an optimisation: the step compiles what it needs at its first call
@@ -254,30 +324,42 @@ def precompile(case: Case, workers: int | None = None) -> dict:
 
 
 def _precompile(case: Case, workers: int | None) -> dict:
+    import numba
+
     t0 = time.perf_counter()
+    report = {"kernels": 0, "processes": 1, "seconds": 0.0}
     todo = cold(recorded(step_features(case)))
-    report = {"kernels": len(todo), "processes": 1, "seconds": 0.0}
     if not todo:
         return report
-    cores = workers or min(4, _usable_cores())
+    threads = workers or numba.get_num_threads()
     total = sum(e["seconds"] for e in todo)
-    n = max(1, min(cores, len(todo), int(total // MIN_PARALLEL_SECONDS) or 1))
+    n = max(1, min(threads, 4, _usable_cores(), len(todo), int(total // MIN_PARALLEL_SECONDS) or 1))
+    if n > 1 and not _locked_cache():
+        n = 1
     parts = shares(todo, n, HELPER_START_UP)
     helpers = []
-    for part in parts[1:]:
-        helpers.append(subprocess.Popen(
-            [sys.executable, "-m", "sphdfib.compilation", "compile", json.dumps(part)],
-            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE))
-    compile_entries(parts[0])
-    t_own = time.perf_counter()
-    for p in helpers:
-        _, err = p.communicate()
-        if p.returncode != 0:  # its kernels compile at their first call instead
-            log.warning("precompile helper failed (exit %d): %s", p.returncode, err.decode(errors="replace")[-500:])
+    try:
+        for part in parts[1:]:
+            helpers.append(subprocess.Popen(
+                [sys.executable, "-m", "sphdfib.compilation", "compile", json.dumps(part)],
+                stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
+        done = compile_entries(parts[0])
+        t_own = time.perf_counter()
+        for p in helpers:
+            out, err = p.communicate()
+            try:
+                done += int(json.loads(out.strip().splitlines()[-1])["compiled"])
+            except (ValueError, IndexError, KeyError, TypeError):  # its kernels compile at their first call
+                log.warning("precompile helper failed (exit %d): %s", p.returncode, err[-500:])
+    finally:
+        for p in helpers:
+            if p.poll() is None:
+                p.kill()
     t_end = time.perf_counter()
-    report.update(processes=n, seconds=t_end - t0, own_seconds=t_own - t0, waited_seconds=t_end - t_own)
-    log.info("compiled %d kernels in %.1f s over %d processes (numba cache was cold)", len(todo),
-             report["seconds"], n)
+    report.update(kernels=done, processes=n, seconds=t_end - t0, own_seconds=t_own - t0,
+                  waited_seconds=t_end - t_own)
+    log.info("compiled %d of %d kernels ahead in %.1f s over %d processes (numba cache was cold)", done,
+             len(todo), report["seconds"], n)
     return report
 
 
@@ -294,7 +376,8 @@ def main(argv: list[str] | None = None) -> None:
     r.add_argument("--out", type=Path, default=SIGNATURES)
     args = ap.parse_args(argv)
     if args.command == "compile":
-        compile_entries(json.loads(args.entries))
+        _locked_cache()
+        print(json.dumps({"compiled": compile_entries(json.loads(args.entries))}))
     elif args.command == "used":
         case = load_case(args.case)
         kernels, seconds = used_kernels(case)

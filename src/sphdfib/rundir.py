@@ -88,24 +88,31 @@ class RunDirectory:
         self.particles: ParticleWriter | PVDWriter | None = None
 
     # ---------------------------------------------------------------- set-up
+    def check_resume(self) -> None:
+        """Raise RunDirectoryError if the run being resumed was made with another case or other
+        Python-API motions (nothing to check when not resuming). ``start`` calls it too."""
+        if not self.resume:
+            return
+        saved = parse_case(_read_toml(self.path / "case.toml"), str(self.path / "case.toml"))
+        differs = _case_differences(saved, self.case)
+        if differs:
+            raise RunDirectoryError(
+                f"{self.path}: the case differs from the one being resumed in {', '.join(differs)}")
+        try:
+            saved_motions = json.loads((self.path / "provenance.json").read_text()).get("user_motions") or {}
+        except (OSError, ValueError):
+            saved_motions = {}
+        if sorted(saved_motions) != sorted(self.motions):
+            raise RunDirectoryError(
+                f"{self.path}: the run was made with Python-API motions for bodies {sorted(saved_motions)} "
+                f"and is being resumed with them for {sorted(self.motions)}; pass the same motions= to resume")
+
     def start(self, sim: Simulation | None = None) -> Simulation:
         """Create or resume the simulation and attach the writers; returns the Simulation."""
         case = self.case
         resume_time = None
         if self.resume:
-            saved = parse_case(_read_toml(self.path / "case.toml"), str(self.path / "case.toml"))
-            differs = _case_differences(saved, case)
-            if differs:
-                raise RunDirectoryError(
-                    f"{self.path}: the case differs from the one being resumed in {', '.join(differs)}")
-            try:
-                saved_motions = json.loads((self.path / "provenance.json").read_text()).get("user_motions") or {}
-            except (OSError, ValueError):
-                saved_motions = {}
-            if sorted(saved_motions) != sorted(self.motions):
-                raise RunDirectoryError(
-                    f"{self.path}: the run was made with Python-API motions for bodies {sorted(saved_motions)} "
-                    f"and is being resumed with them for {sorted(self.motions)}; pass the same motions= to resume")
+            self.check_resume()
             ckpt = latest_checkpoint(self.path / "checkpoints")
             if ckpt is None:
                 log.warning("no checkpoint in %s: restarting the run from t = 0", self.path)
@@ -267,7 +274,7 @@ def _read_toml(path: Path) -> dict[str, Any]:
 
 def _case_differences(a: Case, b: Case) -> list[str]:
     """Fields (dotted) in which two cases differ, ignoring the end time and output schedules."""
-    da, db = a.model_dump(mode="json"), b.model_dump(mode="json")
+    da, db = a.comparable(), b.comparable()
     out = []
     for section in set(da) | set(db):
         if section in ("output",):

@@ -313,7 +313,7 @@ def saved_case_differs(run_dir: Path, case: Case) -> list[str]:
         saved = _saved_case(run_dir)
     except (CaseError, OSError) as exc:
         return [f"unreadable case.toml ({exc})"]
-    a, b = saved.model_dump(mode="json"), case.model_dump(mode="json")
+    a, b = saved.comparable(), case.comparable()
     diffs = []
     for section in sorted(set(a) | set(b)):
         if a.get(section) != b.get(section):
