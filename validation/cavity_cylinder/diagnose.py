@@ -12,7 +12,10 @@ Two measurements, written to `diagnosis.json` and `diagnosis.md`:
    in `runs/`). 2 pi r <u_theta> is the circulation inside r, so this measures the vortex that
    drives the cylinder, whatever the position of its centre. Alongside: the moment per unit swirl,
    C_M / <u_theta>(3.5 R), which separates the wall's share of the gap from the vortex's.
-2. **Numerical viscosity.** The Taylor-Green vortex at Re = 1000 (`cases/taylor_green.toml`) at
+2. **Where the vortex is weak.** The velocity component along the primary circulation at points
+   on its path (the lid's flow, its turn down the right wall, the downward jet, the return along
+   the bottom, the rise up the left wall), SPH against lbmpy 512^2 at t = 50.
+3. **Numerical viscosity.** The Taylor-Green vortex at Re = 1000 (`cases/taylor_green.toml`) at
    the same spacings to t = 3: nu_eff = (decay rate of the kinetic energy)/(16 pi^2) over
    0.5 < t <= 3, against nu = 1e-3. The excess nu_eff/nu - 1 is the scheme's own dissipation.
 """
@@ -74,6 +77,36 @@ def lbm_swirl(field: dict) -> list[float]:
     return [mean_swirl(circle(r * RADIUS), fu(circle(r * RADIUS)), fv(circle(r * RADIUS))) for r in RADII]
 
 
+#: (label, x, y, component) on the path of the primary vortex, clockwise from the lid
+PATH_POINTS = (
+    ("under the lid", 0.5, 0.95, "u"), ("under the lid, right", 0.75, 0.95, "u"),
+    ("turning down, top right", 0.95, 0.95, "v"), ("jet down the right wall", 0.95, 0.8, "v"),
+    ("jet down the right wall", 0.9, 0.5, "v"), ("jet down the right wall", 0.95, 0.5, "v"),
+    ("return along the bottom", 0.5, 0.15, "u"), ("return along the bottom", 0.5, 0.1, "u"),
+    ("return along the bottom", 0.25, 0.2, "u"), ("rise up the left wall", 0.1, 0.5, "v"),
+    ("rise up the left wall", 0.15, 0.5, "v"), ("top left", 0.15, 0.8, "v"),
+)
+
+
+def path_velocities(run_dir: Path | None, lbm_field: dict | None = None) -> list[float]:
+    """The PATH_POINTS components of an SPH run (Shepard interpolation of the fluid) or of an
+    lbmpy field (bilinear on the cell centres)."""
+    pts = np.array([[x, y] for _, x, y, _ in PATH_POINTS])
+    comp = [0 if c == "u" else 1 for *_, c in PATH_POINTS]
+    if lbm_field is not None:
+        from scipy.interpolate import RegularGridInterpolator
+
+        n = lbm_field["u"].shape[0]
+        axis = (np.arange(n) + 0.5) / n
+        both = [RegularGridInterpolator((axis, axis), lbm_field[c])(pts) for c in ("u", "v")]
+    else:
+        _, p, pd = read_step(run_dir / "particles.vtkhdf", -1)
+        h = open_run(run_dir).case.h
+        both = [interpolate(pts, p[:, :2], pd["velocity"][:, k], pd["mass"], pd["density"], h, kind=pd["kind"])
+                for k in (0, 1)]
+    return [float(both[c][i]) for i, c in enumerate(comp)]
+
+
 def taylor_green_viscosity(dx: float, out: Path) -> dict:
     case = load_case(ROOT / "cases" / "taylor_green.toml",
                      ["fluid.reynolds=1000.0", f"numerics.spacing={dx!r}", f"time.end={TG_END!r}",
@@ -108,9 +141,13 @@ def main() -> None:
         cm = cached_run_lbm(1000.0, n, end, args.runs)["cm"]
         rows.append({"solver": "lbmpy", "resolution": f"{n}^2", "t": end, "swirl": swirl, "cm": cm})
     ref = rows[-1]["swirl"]
+    path = {"points": [{"where": w, "x": x, "y": y, "component": c} for w, x, y, c in PATH_POINTS],
+            f"lbmpy {args.cells[-1]}^2": path_velocities(None, cached_lbm_field(1000.0, args.cells[-1], end, args.runs))}
+    for dx in SPACINGS:
+        path[f"SPH dx = 1/{1 / dx:.0f}"] = path_velocities(args.runs / f"re1000_dx{dx:g}")
     tg = [taylor_green_viscosity(dx, args.runs / f"taylor_green_re1000_dx{dx:g}") for dx in SPACINGS]
-    (HERE / "diagnosis.json").write_text(json.dumps({"radii_over_R": RADII, "swirl": rows, "taylor_green": tg},
-                                                    indent=2))
+    (HERE / "diagnosis.json").write_text(json.dumps({"radii_over_R": RADII, "swirl": rows, "path": path,
+                                                     "taylor_green": tg}, indent=2))
     lines = ["Mean swirl <u_theta>/U on circles about the cylinder centre at t = 50, and the moment per unit "
              "swirl at 3.5 R:", "",
              "| solver | resolution | " + " | ".join(f"r = {r:g} R" for r in RADII)
@@ -120,6 +157,15 @@ def main() -> None:
         sw = row["swirl"]
         lines.append(f"| {row['solver']} | {row['resolution']} | " + " | ".join(f"{x:.4f}" for x in sw)
                      + f" | {sw[-1] / ref[-1] - 1:+.1%} | {row['cm']:.5f} | {row['cm'] / sw[-1]:.5f} |")
+    ref_path = path[f"lbmpy {args.cells[-1]}^2"]
+    sph_keys = [k for k in path if k.startswith("SPH")]
+    lines += ["", f"Velocity along the primary circulation at t = 50, and SPH's difference from lbmpy "
+              f"{args.cells[-1]}^2 relative to lbmpy's value:", "",
+              "| where | (x, y) | component | lbmpy | " + " | ".join(sph_keys) + " |",
+              "|---|---|---|---|" + "---|" * len(sph_keys)]
+    for i, p in enumerate(path["points"]):
+        lines.append(f"| {p['where']} | ({p['x']:g}, {p['y']:g}) | {p['component']} | {ref_path[i]:.4f} | "
+                     + " | ".join(f"{path[k][i]:.4f} ({path[k][i] / ref_path[i] - 1:+.1%})" for k in sph_keys) + " |")
     lines += ["", f"Taylor-Green vortex, Re = 1000, kinetic-energy decay over {TG_FIT_FROM:g} < t <= {TG_END:g}:", "",
               "| dx | particles | nu_eff / nu | excess |", "|---|---|---|---|"]
     for r in tg:
