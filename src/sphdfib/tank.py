@@ -17,8 +17,6 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from scipy.optimize import brentq
-
 
 def wavenumber(omega: float, g: float, depth: float) -> float:
     """k of the linear dispersion relation w^2 = g k tanh(k H) (finite depth)."""
@@ -29,6 +27,10 @@ def wavenumber(omega: float, g: float, depth: float) -> float:
     lo, hi = k_deep * (1.0 - 1e-12), k_deep / math.tanh(k_deep * depth) * (1.0 + 1e-9) + 1e-300
     if hi <= lo:
         return k_deep
+    # scipy.optimize costs 0.3-0.6 s to import; every case is built through this module, so the
+    # import waits until a tank actually needs a wavenumber (the warm start is timed to 1 s).
+    from scipy.optimize import brentq
+
     return brentq(lambda k: g * k * math.tanh(k * depth) - omega * omega, lo, hi, xtol=1e-14, rtol=1e-14)
 
 
