@@ -463,7 +463,7 @@ class _Annulus:
                 np.concatenate([np.full(m, 2.0 * math.pi * r * dx / m) for r, m in zip(rings, n)]))
 
 
-def _couette_torque(monkeypatch, turning: str, d_over_dx: float = 20.0):
+def _couette_torque(monkeypatch, turning: str, d_over_dx: float = 20.0, viscous: str = "extrapolated"):
     """Steady torques on the inner cylinder (R1 = 0.5) and the outer ring (R2 = 1), one of them
     turning at omega = 1, nu = 0.05 (Re = omega R1 (R2 - R1)/nu = 5), at t = 4-5 (the slowest
     mode decays as exp(-2 t)); the exact torque on the inner cylinder, per unit span, is
@@ -479,7 +479,7 @@ def _couette_torque(monkeypatch, turning: str, d_over_dx: float = 20.0):
         "case": {"name": "couette_torque"},
         "domain": {"length": side, "height": side, "periodic_x": True, "periodic_y": True},
         "fluid": {"viscosity": 0.05},
-        "numerics": {"spacing": dx, "body_viscous_velocity": "extrapolated", "max_expected_speed": 1.0},
+        "numerics": {"spacing": dx, "body_viscous_velocity": viscous, "max_expected_speed": 1.0},
         "time": {"end": 5.0},
         "bodies": {"inner": {"shape": "circle", "diameter": 2 * r1, "centre": centre},
                    "outer": {"shape": "circle", "diameter": 2 * r1, "centre": centre}},  # shape replaced below

@@ -153,10 +153,16 @@ class Numerics(_Model):
     wall_model: Literal["adami", "forced"] = Field(
         "adami", description="walls: Adami et al. (2012) extrapolated no-slip, or plain forced particles (dynamic "
         "boundaries, density kept at rho0 or above)")
-    body_viscous_velocity: Literal["forced", "extrapolated"] = Field(
+    wall_viscous_velocity: Literal["mirror", "gradient"] = Field(
+        "mirror", description="velocity of Adami wall particles in the viscous term: the mirror 2 u_w - u~ of "
+        "Adami et al. (2012), or the fluid's velocity extended linearly through the wall with its fitted "
+        "wall-normal gradient (physics.walls.wall_gradient_extension; the wall stress of thin layers)")
+    body_viscous_velocity: Literal["forced", "extrapolated", "gradient"] = Field(
         "extrapolated", description="velocity of body particles in the viscous term: Adami's extrapolated "
-        "2 u_s - u~ (no slip on the body surface; every validation uses it) or the forced u_s (DFIB as in the "
-        "source's slides: the Dütsch drag 40 % low at D/dx = 10, the Couette torque 17 % low at D/dx = 20)")
+        "2 u_s - u~ (no slip on the body surface; every validation uses it), the forced u_s (DFIB as in the "
+        "source's slides: the Dütsch drag 40 % low at D/dx = 10, the Couette torque 17 % low at D/dx = 20), "
+        "or the fluid's velocity extended through the surface with its fitted normal gradient (as "
+        "numerics.wall_viscous_velocity = gradient)")
     body_eta: Literal["sharp", "smoothed"] = Field(
         "sharp", description="volume of solid of the forcing: sharp (eta = 1 on body particles, 0 on fluid) or "
         "smoothed, eta = clip(0.5 - phi/dx, 0, 1) from the signed distance phi, which also forces the fluid "

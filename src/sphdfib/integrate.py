@@ -91,7 +91,7 @@ def fluid_extremes(u, v, ax, ay, rho, kind):
 
 
 @njit(cache=True)
-def continuity_velocity(kind, u, v, u_visc, v_visc):
+def continuity_velocity(kind, u, v, u_visc, v_visc, u_mirror, v_mirror, use_mirror):
     """Velocity seen by the continuity term, written over (u_visc, v_visc) (the viscous term is
     done with them): u for fluid and forced particles, the extrapolated (mirrored) velocity
     2 u_wall - u~ that the wall pass left in u_visc for Adami walls.
@@ -101,11 +101,17 @@ def continuity_velocity(kind, u, v, u_visc, v_visc):
     pulls it into the corner (Re = 1000 cavity: a particle escaped through the top-left corner at
     t = 0.95). The mirrored velocity doubles the normal approach velocity and makes the tangential
     sliding symmetric, as a ghost-particle wall would (Adami et al. 2012 use it for the viscous term).
+    With ``use_mirror`` the viscous term had the gradient extension of the walls
+    (physics.walls.wall_gradient_extension), and the wall pass kept the mirror in
+    (u_mirror, v_mirror): the walls take it from there.
     """
     for i in range(kind.shape[0]):
         if kind[i] != WALL:
             u_visc[i] = u[i]
             v_visc[i] = v[i]
+        elif use_mirror:
+            u_visc[i] = u_mirror[i]
+            v_visc[i] = v_mirror[i]
 
 
 @njit(cache=True)

@@ -78,7 +78,16 @@ class DeltaSPHScheme:
         # compilation (2 s of a cold start) in doubly periodic cases
         self.adami_walls = n.wall_model == "adami" and bool(case.walls.present())
         self.forced_walls = n.wall_model == "forced" and bool(case.walls.present())
-        self.extrapolate_bodies = n.body_viscous_velocity == "extrapolated" and bool(self.bodies)
+        self.extrapolate_bodies = n.body_viscous_velocity in ("extrapolated", "gradient") and bool(self.bodies)
+        self.body_gradient = n.body_viscous_velocity == "gradient" and bool(self.bodies)
+        self.body_normals = (np.zeros(0), np.zeros(0), np.zeros(0))
+        self.wall_gradient = self.adami_walls and n.wall_viscous_velocity == "gradient"
+        # the fluid's box, whose sides are the wall surfaces (wall particles lie outside it)
+        self.fluid_box = (0.0, float(case.domain.length), 0.0, float(case.domain.height))
+        # the walls' mirror velocity for the continuity term, beside the extension in u_visc;
+        # filled and read within one step (after the step's sort), so it needs no reordering
+        # (sized on the first step; empty without the extension)
+        self.wall_mirror = (np.zeros(0), np.zeros(0))
         self.smoothed_eta = n.body_eta == "smoothed" and bool(self.bodies)
         # (t, body states at t): the states at t^{n+1} of one step are those at t^n of the next
         self._states_at: tuple[float, np.ndarray] | None = None
@@ -105,12 +114,17 @@ class DeltaSPHScheme:
         if timer.enabled:
             t0 = timer.mark("neighbours", t0)
         surface_velocity = self.extrapolate_bodies and self.set_body_surface_velocity(ps)
+        if self.wall_gradient and self.wall_mirror[0].size != ps.n:
+            self.wall_mirror = (np.zeros(ps.n), np.zeros(ps.n))
+        if self.body_gradient:
+            self.set_body_normals(ps)
         if self.adami_walls or self.extrapolate_bodies:
             wall_boundary_pass(
                 ps.x, ps.y, ps.u, ps.v, ps.rho, ps.kind, ps.us, ps.vs, ps.cell, ps.cell_start,
                 g.ncx, g.ncy, g.period_x, g.period_y, self.inv_h, self.alpha, self.c0,
                 self.p_background, self.gravity[0], self.gravity[1], self.adami_walls, self.extrapolate_bodies,
-                surface_velocity, ps.u_visc, ps.v_visc,
+                surface_velocity, self.wall_gradient, *self.fluid_box, ps.u_visc, ps.v_visc, *self.wall_mirror,
+                self.body_gradient, *self.body_normals,
             )
         else:
             ps.u_visc[:] = ps.u
@@ -163,6 +177,29 @@ class DeltaSPHScheme:
             ps.v_visc[sel] = ps.vs[sel] + omega * (c * ox - s * oy)
         return True
 
+    def set_body_normals(self, ps: ParticleSet) -> None:
+        """Depth below the surface and unit normal into the body of every body particle, from its
+        offset to the nearest surface point (in body coordinates, turned by the body's angle), for
+        the gradient extension of the wall pass. Zero depth elsewhere."""
+        if self.body_normals[0].size != ps.n:
+            self.body_normals = (np.zeros(ps.n), np.zeros(ps.n), np.zeros(ps.n))
+        nx, ny, depth = self.body_normals
+        depth[:] = 0.0
+        states = self._states_at[1] if self._states_at is not None else None
+        index = np.flatnonzero(ps.kind == BODY)
+        owner = ps.body[index]
+        for k, b in enumerate(self.bodies):
+            sel = index[owner == k]
+            if sel.size == 0:
+                continue
+            ox, oy = surface_offset(b.shape, ps.x_ref[sel], ps.y_ref[sel])
+            theta = states[k, 2] if states is not None else 0.0
+            c, s = math.cos(theta), math.sin(theta)
+            ox, oy = c * ox - s * oy, s * ox + c * oy
+            d = np.hypot(ox, oy)
+            inv = np.where(d > 0.0, 1.0 / np.where(d > 0.0, d, 1.0), 0.0)
+            nx[sel], ny[sel], depth[sel] = -ox * inv, -oy * inv, d
+
     def set_wall_velocity(self, ps: ParticleSet, t: float) -> None:
         """Solid velocity u_s of wall particles at time t (only walls that ramp up change)."""
         for index, side in enumerate(WALL_SIDES):
@@ -196,7 +233,7 @@ class DeltaSPHScheme:
         if timer.enabled:
             t0 = timer.mark("forcing", t0)
         if self.adami_walls:
-            continuity_velocity(ps.kind, ps.u, ps.v, ps.u_visc, ps.v_visc)
+            continuity_velocity(ps.kind, ps.u, ps.v, ps.u_visc, ps.v_visc, *self.wall_mirror, self.wall_gradient)
             uc, vc = ps.u_visc, ps.v_visc
         else:
             uc, vc = ps.u, ps.v

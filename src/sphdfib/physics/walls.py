@@ -27,11 +27,40 @@ from ..neighbours import N_RANGES, minimum_image, periodic_factors, stencil_rang
 from ..particles import BODY, FLUID, WALL
 
 
+@njit(cache=True, inline="always")
+def wall_gradient_extension(us, vs, zeta, s1, s2, s3, s4, du_mean, dv_mean, sw, au1, au2, av1, av2):
+    """Viscous velocity of a wall particle at depth zeta: the fluid's velocity extended linearly
+    through the wall surface with its wall-normal gradient a,
+
+        u_visc = u_wall - a zeta,   u_f - u_wall = a eta + b eta^2   (weighted least squares)
+
+    over the fluid neighbours f at distance eta from the surface (weights W_wf; the sums
+    s_k = sum W eta^k, au_k = sum W (u_f - u_wall) eta^k). Adami's mirror 2 u_wall - u~ is the
+    same extension with the gradient (u~ - u_wall)/zeta: it assumes the mean fluid neighbour lies
+    as far from the surface as the wall particle does, which holds only for the first layer, so
+    deeper layers get too small a velocity and the wall stress of a layer a few spacings thick
+    comes out low (lattice, h/dx = 2, tanh layer of thickness 3 dx: -6.4 % with the mirror,
+    -0.9 % with this; tests/test_walls.py). Where the neighbours span too few distances for the
+    quadratic (one row), the gradient is the secant (u~ - u_wall)/eta~ instead; exact for a
+    linear profile either way.
+    """
+    det = s2 * s4 - s3 * s3
+    if det > 1e-6 * s2 * s4:
+        a_u = (au1 * s4 - au2 * s3) / det
+        a_v = (av1 * s4 - av2 * s3) / det
+    else:
+        eta_mean = s1 / sw
+        a_u = du_mean / eta_mean
+        a_v = dv_mean / eta_mean
+    return us - a_u * zeta, vs - a_v * zeta
+
+
 @njit(cache=True, parallel=True, fastmath=True)
 def wall_boundary_pass(
     x, y, u, v, rho, kind, us, vs, cell, cell_start, ncx, ncy, period_x, period_y,
     inv_h, alpha, c0, p_background, gx, gy, adami_walls, extrapolate_bodies, body_surface_velocity,
-    u_visc, v_visc,
+    wall_gradient, xlo, xhi, ylo, yhi, u_visc, v_visc, u_mirror, v_mirror,
+    body_gradient, body_nx, body_ny, body_depth,
 ):
     """Extrapolated viscous velocity and density of wall particles (fluid: u_visc = u).
 
@@ -48,6 +77,16 @@ def wall_boundary_pass(
     3 % low at D/dx = 40, tests/test_bodies.py). With ``body_surface_velocity`` the caller has put
     the rigid velocity at each body particle's nearest surface point in (u_visc, v_visc) on entry
     (scheme.DeltaSPHScheme.set_body_surface_velocity), and body particles mirror that instead.
+
+    With ``wall_gradient`` a wall particle extends the fluid's velocity linearly instead,
+    u_visc = u_wall - a zeta (:func:`wall_gradient_extension`), where zeta is its distance from
+    the fluid box [xlo, xhi] x [ylo, yhi] and a the wall-normal gradient fitted to its fluid
+    neighbours. With ``body_gradient`` body particles do the same about their nearest surface
+    point, at depth ``body_depth`` along the unit normal (``body_nx``, ``body_ny``) into the body
+    (scheme.DeltaSPHScheme.set_body_normals). The mirror of every wall particle then goes to
+    (u_mirror, v_mirror) for the continuity term (integrate.continuity_velocity), which keeps it:
+    the mirror doubles the normal approach velocity, the guard against penetration, where the
+    extension of a normal component that vanishes at the wall with its gradient would not.
     """
     n = x.shape[0]
     px_on, py_on, inv_px, inv_py = periodic_factors(period_x, period_y)
@@ -60,6 +99,33 @@ def wall_boundary_pass(
             continue
         xi = x[i]
         yi = y[i]
+        # the wall particle's depth below the fluid box and the unit normal into the wall
+        nxw = xi - min(max(xi, xlo), xhi)
+        nyw = yi - min(max(yi, ylo), yhi)
+        zeta = np.sqrt(nxw * nxw + nyw * nyw)
+        fit = wall_gradient and not is_body and zeta > 0.0
+        if fit:
+            nxw /= zeta
+            nyw /= zeta
+        if is_body and body_gradient:
+            nxw = body_nx[i]
+            nyw = body_ny[i]
+            zeta = body_depth[i]
+            fit = zeta > 0.0
+        # the solid's velocity at the surface point between the particle and its fluid neighbours
+        surface_u = us[i]
+        surface_v = vs[i]
+        if is_body and body_surface_velocity:
+            surface_u = u_visc[i]
+            surface_v = v_visc[i]
+        s1 = 0.0
+        s2 = 0.0
+        s3 = 0.0
+        s4 = 0.0
+        au1 = 0.0
+        au2 = 0.0
+        av1 = 0.0
+        av2 = 0.0
         sw = 0.0
         su = 0.0
         sv = 0.0
@@ -79,20 +145,37 @@ def wall_boundary_pass(
                 sp += (c2 * (rho[j] - 1.0) + p_background) * w
                 srx += rho[j] * dx * w
                 sry += rho[j] * dy * w
-        surface_u = us[i]
-        surface_v = vs[i]
-        if is_body and body_surface_velocity:
-            surface_u = u_visc[i]
-            surface_v = v_visc[i]
+                if fit and w > 0.0:
+                    # the fluid particle's distance from the wall surface, along the normal
+                    eta = dx * nxw + dy * nyw - zeta
+                    e2 = eta * eta
+                    s1 += w * eta
+                    s2 += w * e2
+                    s3 += w * e2 * eta
+                    s4 += w * e2 * e2
+                    au1 += w * (u[j] - surface_u) * eta
+                    au2 += w * (u[j] - surface_u) * e2
+                    av1 += w * (v[j] - surface_v) * eta
+                    av2 += w * (v[j] - surface_v) * e2
         if sw > 0.0:
             inv = 1.0 / sw
             u_visc[i] = 2.0 * surface_u - su * inv
             v_visc[i] = 2.0 * surface_v - sv * inv
+            if wall_gradient and not is_body:
+                u_mirror[i] = u_visc[i]
+                v_mirror[i] = v_visc[i]
+            if fit and s1 > 0.0:
+                u_visc[i], v_visc[i] = wall_gradient_extension(surface_u, surface_v, zeta, s1, s2, s3, s4,
+                                                               su * inv - surface_u, sv * inv - surface_v,
+                                                               sw, au1, au2, av1, av2)
             if not is_body:
                 p_w = (sp + gx * srx + gy * sry) * inv
                 rho[i] = 1.0 + (p_w - p_background) / c2
         else:
             u_visc[i] = surface_u
             v_visc[i] = surface_v
+            if wall_gradient and not is_body:
+                u_mirror[i] = surface_u
+                v_mirror[i] = surface_v
             if not is_body:
                 rho[i] = 1.0

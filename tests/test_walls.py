@@ -1,0 +1,95 @@
+"""Adami walls: the viscous velocity of the wall particles, on a lattice and in channel start-ups.
+
+Two ways to give the wall particles a velocity for the viscous term (numerics.wall_viscous_velocity):
+Adami et al.'s mirror 2 u_w - u~, and the fluid's velocity extended linearly through the wall with
+its fitted wall-normal gradient (physics.walls.wall_gradient_extension).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sphdfib import analytic
+from sphdfib.case import load_case
+from sphdfib.particles import FLUID, WALL
+from sphdfib.simulation import Simulation
+
+CASES = Path(__file__).resolve().parents[1] / "cases"
+
+
+def _couette_rates(mode: str):
+    """The Couette channel (dx = 1/40, h/dx = 2) holding its exact steady profile u = U y/H; the
+    rates of one evaluation. Returns (case, particles)."""
+    case = load_case(CASES / "couette.toml", [f"numerics.wall_viscous_velocity={mode}"])
+    sim = Simulation(case)
+    ps = sim.ps
+    fluid = ps.kind == FLUID
+    ps.u[fluid] = ps.y[fluid] / case.domain.height
+    ps.v[fluid] = 0.0
+    sim.scheme.compute_rates(ps)  # sorts the particles: masks are taken after it
+    return case, ps
+
+
+def test_gradient_extension_is_the_linear_profile_continued_into_the_wall():
+    """Every layer of both walls gets u = U y/H, the steady profile continued (the mirror gives the
+    lid's four layers 1.0186, 1.0141, 1.0125, 1.0125 against 1.0125, 1.0375, 1.0625, 1.0875)."""
+    case, ps = _couette_rates("gradient")
+    depth = np.maximum(ps.y - case.domain.height, -ps.y)
+    # the fourth layer, 3.5 dx deep, lies at 2h or more from every fluid particle: it enters no sum
+    wall = (ps.kind == WALL) & (depth < 3.0 * case.dx)
+    assert wall.sum() == 3 * 2 * round(case.domain.length / case.dx)
+    np.testing.assert_allclose(ps.u_visc[wall], ps.y[wall] / case.domain.height, atol=1e-12)
+    assert np.abs(ps.v_visc[wall]).max() < 1e-12
+
+
+@pytest.mark.parametrize("mode, bound", [("gradient", 1e-10), ("mirror", None)])
+def test_steady_couette_profile_feels_no_viscous_force(mode, bound):
+    """The exact steady profile has zero Laplacian. With the extension the fluid's acceleration is
+    zero to round-off. With the mirror the first row under the lid is decelerated (measured
+    a = -0.162, where nu U/H^2 = 0.1) and the next two rows pushed (+0.072, +0.012): the wall
+    stress of a linear layer comes out 1.9 % low. The mirror case checks that the test can fail."""
+    case, ps = _couette_rates(mode)
+    fluid = ps.kind == FLUID
+    a = np.abs(ps.ax[fluid]).max()
+    if bound is not None:
+        assert a < bound
+        assert np.abs(ps.ay[fluid]).max() < 1e-10
+    else:
+        h, dx = case.domain.height, case.dx
+        first_row = fluid & (np.abs(ps.y - (h - 0.5 * dx)) < 0.25 * dx)
+        assert ps.ax[first_row].mean() == pytest.approx(-0.1615, abs=2e-3)
+
+
+def _startup_error(name: str, mode: str, times, spacing: float) -> list[float]:
+    solution = {"couette": lambda c, y, t: analytic.couette_startup(y, t, 1.0, 1.0, c.nu),
+                "poiseuille": lambda c, y, t: analytic.poiseuille_startup(y, t, 1.0, c.fluid.body_force[0], c.nu)}
+    case = load_case(CASES / f"{name}.toml", [f"numerics.wall_viscous_velocity={mode}",
+                                              f"numerics.spacing={spacing!r}", "domain.length=1.0"])
+    sim = Simulation(case)
+    errors = []
+    for t in times:
+        while sim.t < t - 1e-9:
+            sim.advance()
+        fluid = sim.ps.kind == FLUID
+        errors.append(float(np.abs(sim.ps.u[fluid] - solution[name](case, sim.ps.y[fluid], sim.t)).max()))
+    return errors
+
+
+@pytest.mark.parametrize("name, times, limits", [
+    # measured at dx = 1/20 (L-inf, fraction of u_max), mirror -> extension:
+    # Couette 15.5 -> 5.1 % (t = 0.02), 4.7 -> 1.5 % (0.05), 0.81 -> 0.34 % (0.2);
+    # Poiseuille 0.79 -> 0.28 % (0.2), 0.91 -> 0.29 % (0.5)
+    ("couette", (0.02, 0.05, 0.2), (0.06, 0.02, 0.005)),
+    ("poiseuille", (0.2, 0.5), (0.004, 0.004)),
+])
+def test_channel_startup_is_more_accurate_with_the_gradient_extension(name, times, limits):
+    """The start-ups at dx = 1/20, where the Stokes layer is a few spacings thick: the extension
+    meets the limits, the mirror misses them by at least 2x at every time."""
+    gradient = _startup_error(name, "gradient", times, 0.05)
+    mirror = _startup_error(name, "mirror", times, 0.05)
+    for t, g, m, limit in zip(times, gradient, mirror, limits):
+        assert g < limit, f"{name} t = {t}: {g:.4f} with the extension"
+        assert m > 2.0 * g, f"{name} t = {t}: mirror {m:.4f} against extension {g:.4f}"
