@@ -518,3 +518,12 @@ def test_torque_on_a_fixed_cylinder_inside_a_turning_ring(monkeypatch):
     outside it, so only the cylinder is checked.)"""
     inner, _, exact = _couette_torque(monkeypatch, "outer")
     assert inner == pytest.approx(exact, rel=0.02)
+
+
+def test_torque_with_the_gradient_extension_on_the_body(monkeypatch):
+    """body_viscous_velocity = "gradient" (the fluid's velocity extended through the surface with
+    its fitted normal gradient, about each body particle's nearest surface point, with the
+    surface velocity of the turning body): measured +1.4 % at D/dx = 20, the mirror +1.0 %."""
+    inner, outer, exact = _couette_torque(monkeypatch, "inner", viscous="gradient")
+    assert inner == pytest.approx(exact, rel=0.025)
+    assert -outer == pytest.approx(exact, rel=0.025)
