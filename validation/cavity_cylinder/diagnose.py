@@ -15,7 +15,10 @@ Two measurements, written to `diagnosis.json` and `diagnosis.md`:
 2. **Where the vortex is weak.** The velocity component along the primary circulation at points
    on its path (the lid's flow, its turn down the right wall, the downward jet, the return along
    the bottom, the rise up the left wall), SPH against lbmpy 512^2 at t = 50.
-3. **Numerical viscosity.** The Taylor-Green vortex at Re = 1000 (`cases/taylor_green.toml`) at
+3. **Is it a lower Reynolds number?** lbmpy at 256^2 with Re = 950 and 900 (``--lower-re``): if the
+   SPH flow were the Re = 1000 flow with a larger effective viscosity, it would look like one of
+   these, in swirl, in C_M and along the path.
+4. **Numerical viscosity.** The Taylor-Green vortex at Re = 1000 (`cases/taylor_green.toml`) at
    the same spacings to t = 3: nu_eff = (decay rate of the kinetic energy)/(16 pi^2) over
    0.5 < t <= 3, against nu = 1e-3. The excess nu_eff/nu - 1 is the scheme's own dissipation.
 """
@@ -126,6 +129,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--runs", type=Path, default=HERE / "runs")
     ap.add_argument("--cells", nargs="+", type=int, default=[256, 512])
+    ap.add_argument("--lower-re", nargs="*", type=float, default=[950.0, 900.0],
+                    help="lbmpy runs at these Re on the coarsest --cells grid (about 3 min each)")
     args = ap.parse_args()
     from lbm_reference import cached_lbm_field, cached_run_lbm
 
@@ -140,11 +145,17 @@ def main() -> None:
         swirl = lbm_swirl(cached_lbm_field(1000.0, n, end, args.runs))
         cm = cached_run_lbm(1000.0, n, end, args.runs)["cm"]
         rows.append({"solver": "lbmpy", "resolution": f"{n}^2", "t": end, "swirl": swirl, "cm": cm})
-    ref = rows[-1]["swirl"]
+    ref = rows[len(SPACINGS) + len(args.cells) - 1]["swirl"]
     path = {"points": [{"where": w, "x": x, "y": y, "component": c} for w, x, y, c in PATH_POINTS],
             f"lbmpy {args.cells[-1]}^2": path_velocities(None, cached_lbm_field(1000.0, args.cells[-1], end, args.runs))}
     for dx in SPACINGS:
         path[f"SPH dx = 1/{1 / dx:.0f}"] = path_velocities(args.runs / f"re1000_dx{dx:g}")
+    for re in args.lower_re:
+        n = args.cells[0]
+        field = cached_lbm_field(re, n, end, args.runs)
+        rows.append({"solver": f"lbmpy, Re = {re:g}", "resolution": f"{n}^2", "t": end, "swirl": lbm_swirl(field),
+                     "cm": cached_run_lbm(re, n, end, args.runs)["cm"]})
+        path[f"lbmpy {n}^2, Re = {re:g}"] = path_velocities(None, field)
     tg = [taylor_green_viscosity(dx, args.runs / f"taylor_green_re1000_dx{dx:g}") for dx in SPACINGS]
     (HERE / "diagnosis.json").write_text(json.dumps({"radii_over_R": RADII, "swirl": rows, "path": path,
                                                      "taylor_green": tg}, indent=2))
@@ -158,10 +169,10 @@ def main() -> None:
         lines.append(f"| {row['solver']} | {row['resolution']} | " + " | ".join(f"{x:.4f}" for x in sw)
                      + f" | {sw[-1] / ref[-1] - 1:+.1%} | {row['cm']:.5f} | {row['cm'] / sw[-1]:.5f} |")
     ref_path = path[f"lbmpy {args.cells[-1]}^2"]
-    sph_keys = [k for k in path if k.startswith("SPH")]
-    lines += ["", f"Velocity along the primary circulation at t = 50, and SPH's difference from lbmpy "
-              f"{args.cells[-1]}^2 relative to lbmpy's value:", "",
-              "| where | (x, y) | component | lbmpy | " + " | ".join(sph_keys) + " |",
+    sph_keys = [k for k in path if k.startswith("SPH") or "Re =" in k]
+    lines += ["", f"Velocity along the primary circulation at t = 50, and each column's difference from "
+              f"lbmpy {args.cells[-1]}^2 at Re = 1000, relative to that value:", "",
+              "| where | (x, y) | component | lbmpy, Re = 1000 | " + " | ".join(sph_keys) + " |",
               "|---|---|---|---|" + "---|" * len(sph_keys)]
     for i, p in enumerate(path["points"]):
         lines.append(f"| {p['where']} | ({p['x']:g}, {p['y']:g}) | {p['component']} | {ref_path[i]:.4f} | "
