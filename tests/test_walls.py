@@ -93,3 +93,36 @@ def test_channel_startup_is_more_accurate_with_the_gradient_extension(name, time
     for t, g, m, limit in zip(times, gradient, mirror, limits):
         assert g < limit, f"{name} t = {t}: {g:.4f} with the extension"
         assert m > 2.0 * g, f"{name} t = {t}: mirror {m:.4f} against extension {g:.4f}"
+
+
+@pytest.mark.parametrize("mode", ["normal_mirror", "mirror"])
+def test_continuity_next_to_a_wall_along_which_the_flow_stretches(mode):
+    """u = (x - 1/2, 0) slides along the lid and stretches: Drho/Dt = -rho du/dx = -1 everywhere.
+    With only its normal component mirrored, the wall's continuity velocity continues the
+    fluid's tangential velocity, and the rows under the lid get the interior's rate (measured
+    -0.9992 in every row). The full mirror 2 u_w - u~ reverses it, so the wall stretches the other
+    way: -0.370 in the first row, -0.854 in the second (the case that shows the test can fail)."""
+    from sphdfib.integrate import continuity_velocity
+    from sphdfib.physics.rates import continuity_pass
+
+    case = load_case(CASES / "cavity_re100.toml", ["numerics.spacing=0.025",
+                                                   f"numerics.wall_continuity_velocity={mode}"])
+    sim = Simulation(case)
+    ps, sc, g = sim.ps, sim.scheme, sim.scheme.grid
+    fluid = ps.kind == FLUID
+    ps.u[fluid] = ps.x[fluid] - 0.5
+    ps.v[fluid] = 0.0
+    ps.us[:] = 0.0  # the lid at rest: only the continuity's wall velocity is under test
+    sc.compute_rates(ps)
+    continuity_velocity(ps.kind, ps.u, ps.v, ps.u_visc, ps.v_visc, *sc.wall_mirror, sc.keep_mirror)
+    ps.density_rate[:] = 0.0
+    continuity_pass(ps.x, ps.y, ps.u_visc, ps.v_visc, ps.mass, ps.cell_start, ps.occupied, ps.n_occupied,
+                    ps.candidates, g.ncx, g.ncy, g.period_x, g.period_y, sc.inv_h, sc.alpha,
+                    ps.density_rate, ps.density_rate)
+    fluid = ps.kind == FLUID
+    top = fluid & (ps.y > 1.0 - case.dx) & (np.abs(ps.x - 0.5) < 0.25)
+    rate = ps.density_rate[top] / ps.rho[top]
+    if mode == "normal_mirror":
+        np.testing.assert_allclose(rate, -1.0, atol=2e-3)
+    else:
+        assert np.abs(rate + 1.0).max() > 0.5

@@ -157,6 +157,9 @@ class Numerics(_Model):
         "mirror", description="velocity of Adami wall particles in the viscous term: the mirror 2 u_w - u~ of "
         "Adami et al. (2012), or the fluid's velocity extended linearly through the wall with its fitted "
         "wall-normal gradient (physics.walls.wall_gradient_extension; the wall stress of thin layers)")
+    wall_continuity_velocity: Literal["mirror", "normal_mirror"] = Field(
+        "mirror", description="velocity of Adami wall particles in the continuity term: the full mirror "
+        "2 u_w - u~ (integrate.continuity_velocity), or the fluid's u~ with only its normal component mirrored")
     body_viscous_velocity: Literal["forced", "extrapolated", "gradient"] = Field(
         "extrapolated", description="velocity of body particles in the viscous term: Adami's extrapolated "
         "2 u_s - u~ (no slip on the body surface; every validation uses it), the forced u_s (DFIB as in the "

@@ -101,9 +101,14 @@ def continuity_velocity(kind, u, v, u_visc, v_visc, u_mirror, v_mirror, use_mirr
     pulls it into the corner (Re = 1000 cavity: a particle escaped through the top-left corner at
     t = 0.95). The mirrored velocity doubles the normal approach velocity and makes the tangential
     sliding symmetric, as a ghost-particle wall would (Adami et al. 2012 use it for the viscous term).
-    With ``use_mirror`` the viscous term had the gradient extension of the walls
-    (physics.walls.wall_gradient_extension), and the wall pass kept the mirror in
-    (u_mirror, v_mirror): the walls take it from there.
+    With ``use_mirror`` the walls take their continuity velocity from (u_mirror, v_mirror), where
+    the wall pass put it: the mirror, when the viscous term had the gradient extension
+    (physics.walls.wall_gradient_extension) in u_visc; or, with numerics.wall_continuity_velocity
+    = "normal_mirror", the fluid's u~ with only its normal component mirrored. The full mirror
+    also reverses the tangential velocity, so along a wall on which the flow speeds up or slows
+    down (into and out of a corner) the wall's velocity field has a divergence of -2 du_t/dt
+    that the fluid next to it feels (tests/test_walls.py; the Re = 1000 cavity's mean density
+    drifts up 1.4 % by t = 50 with it, 0.35 % with the normal mirror).
     """
     for i in range(kind.shape[0]):
         if kind[i] != WALL:

@@ -82,6 +82,8 @@ class DeltaSPHScheme:
         self.body_gradient = n.body_viscous_velocity == "gradient" and bool(self.bodies)
         self.body_normals = (np.zeros(0), np.zeros(0), np.zeros(0))
         self.wall_gradient = self.adami_walls and n.wall_viscous_velocity == "gradient"
+        self.normal_ghost = self.adami_walls and n.wall_continuity_velocity == "normal_mirror"
+        self.keep_mirror = self.wall_gradient or self.normal_ghost
         # the fluid's box, whose sides are the wall surfaces (wall particles lie outside it)
         self.fluid_box = (0.0, float(case.domain.length), 0.0, float(case.domain.height))
         # the walls' mirror velocity for the continuity term, beside the extension in u_visc;
@@ -114,7 +116,7 @@ class DeltaSPHScheme:
         if timer.enabled:
             t0 = timer.mark("neighbours", t0)
         surface_velocity = self.extrapolate_bodies and self.set_body_surface_velocity(ps)
-        if self.wall_gradient and self.wall_mirror[0].size != ps.n:
+        if self.keep_mirror and self.wall_mirror[0].size != ps.n:
             self.wall_mirror = (np.zeros(ps.n), np.zeros(ps.n))
         if self.body_gradient:
             self.set_body_normals(ps)
@@ -123,7 +125,7 @@ class DeltaSPHScheme:
                 ps.x, ps.y, ps.u, ps.v, ps.rho, ps.kind, ps.us, ps.vs, ps.cell, ps.cell_start,
                 g.ncx, g.ncy, g.period_x, g.period_y, self.inv_h, self.alpha, self.c0,
                 self.p_background, self.gravity[0], self.gravity[1], self.adami_walls, self.extrapolate_bodies,
-                surface_velocity, self.wall_gradient, *self.fluid_box, ps.u_visc, ps.v_visc, *self.wall_mirror,
+                surface_velocity, self.wall_gradient, self.normal_ghost, *self.fluid_box, ps.u_visc, ps.v_visc, *self.wall_mirror,
                 self.body_gradient, *self.body_normals,
             )
         else:
@@ -233,7 +235,7 @@ class DeltaSPHScheme:
         if timer.enabled:
             t0 = timer.mark("forcing", t0)
         if self.adami_walls:
-            continuity_velocity(ps.kind, ps.u, ps.v, ps.u_visc, ps.v_visc, *self.wall_mirror, self.wall_gradient)
+            continuity_velocity(ps.kind, ps.u, ps.v, ps.u_visc, ps.v_visc, *self.wall_mirror, self.keep_mirror)
             uc, vc = ps.u_visc, ps.v_visc
         else:
             uc, vc = ps.u, ps.v

@@ -59,7 +59,7 @@ def wall_gradient_extension(us, vs, zeta, s1, s2, s3, s4, du_mean, dv_mean, sw, 
 def wall_boundary_pass(
     x, y, u, v, rho, kind, us, vs, cell, cell_start, ncx, ncy, period_x, period_y,
     inv_h, alpha, c0, p_background, gx, gy, adami_walls, extrapolate_bodies, body_surface_velocity,
-    wall_gradient, xlo, xhi, ylo, yhi, u_visc, v_visc, u_mirror, v_mirror,
+    wall_gradient, normal_ghost, xlo, xhi, ylo, yhi, u_visc, v_visc, u_mirror, v_mirror,
     body_gradient, body_nx, body_ny, body_depth,
 ):
     """Extrapolated viscous velocity and density of wall particles (fluid: u_visc = u).
@@ -86,7 +86,10 @@ def wall_boundary_pass(
     (scheme.DeltaSPHScheme.set_body_normals). The mirror of every wall particle then goes to
     (u_mirror, v_mirror) for the continuity term (integrate.continuity_velocity), which keeps it:
     the mirror doubles the normal approach velocity, the guard against penetration, where the
-    extension of a normal component that vanishes at the wall with its gradient would not.
+    extension of a normal component that vanishes at the wall with its gradient would not. With
+    ``normal_ghost`` what goes there is the fluid's u~ with only its normal component (relative
+    to the wall's) mirrored, u~ - 2 ((u~ - u_w).n) n, n the normal of the fluid box at the
+    particle (integrate.continuity_velocity says why).
     """
     n = x.shape[0]
     px_on, py_on, inv_px, inv_py = periodic_factors(period_x, period_y)
@@ -104,7 +107,7 @@ def wall_boundary_pass(
         nyw = yi - min(max(yi, ylo), yhi)
         zeta = np.sqrt(nxw * nxw + nyw * nyw)
         fit = wall_gradient and not is_body and zeta > 0.0
-        if fit:
+        if (fit or normal_ghost) and zeta > 0.0:
             nxw /= zeta
             nyw /= zeta
         if is_body and body_gradient:
@@ -161,9 +164,16 @@ def wall_boundary_pass(
             inv = 1.0 / sw
             u_visc[i] = 2.0 * surface_u - su * inv
             v_visc[i] = 2.0 * surface_v - sv * inv
-            if wall_gradient and not is_body:
+            if (wall_gradient or normal_ghost) and not is_body:
                 u_mirror[i] = u_visc[i]
                 v_mirror[i] = v_visc[i]
+                if normal_ghost and zeta > 0.0:
+                    # reflect only the normal component (relative to the wall's): the ghost field
+                    # is then divergence-free with the fluid's, where the full mirror adds
+                    # -2 du_t/dt along a wall on which the tangential flow varies (corners)
+                    dun = (su * inv - surface_u) * nxw + (sv * inv - surface_v) * nyw
+                    u_mirror[i] = su * inv - 2.0 * dun * nxw
+                    v_mirror[i] = sv * inv - 2.0 * dun * nyw
             if fit and s1 > 0.0:
                 u_visc[i], v_visc[i] = wall_gradient_extension(surface_u, surface_v, zeta, s1, s2, s3, s4,
                                                                su * inv - surface_u, sv * inv - surface_v,
@@ -174,7 +184,7 @@ def wall_boundary_pass(
         else:
             u_visc[i] = surface_u
             v_visc[i] = surface_v
-            if wall_gradient and not is_body:
+            if (wall_gradient or normal_ghost) and not is_body:
                 u_mirror[i] = surface_u
                 v_mirror[i] = surface_v
             if not is_body:
