@@ -45,22 +45,23 @@ def test_gradient_extension_is_the_linear_profile_continued_into_the_wall():
     assert np.abs(ps.v_visc[wall]).max() < 1e-12
 
 
-@pytest.mark.parametrize("mode, bound", [("gradient", 1e-10), ("mirror", None)])
-def test_steady_couette_profile_feels_no_viscous_force(mode, bound):
-    """The exact steady profile has zero Laplacian. With the extension the fluid's acceleration is
-    zero to round-off. With the mirror the first row under the lid is decelerated (measured
-    a = -0.162, where nu U/H^2 = 0.1) and the next two rows pushed (+0.072, +0.012): the wall
-    stress of a linear layer comes out 1.9 % low. The mirror case checks that the test can fail."""
-    case, ps = _couette_rates(mode)
+def test_steady_couette_profile_feels_no_viscous_force_with_the_extension():
+    """The exact steady profile has zero Laplacian: with the extension the fluid's acceleration
+    is zero to round-off."""
+    _, ps = _couette_rates("gradient")
     fluid = ps.kind == FLUID
-    a = np.abs(ps.ax[fluid]).max()
-    if bound is not None:
-        assert a < bound
-        assert np.abs(ps.ay[fluid]).max() < 1e-10
-    else:
-        h, dx = case.domain.height, case.dx
-        first_row = fluid & (np.abs(ps.y - (h - 0.5 * dx)) < 0.25 * dx)
-        assert ps.ax[first_row].mean() == pytest.approx(-0.1615, abs=2e-3)
+    assert np.abs(ps.ax[fluid]).max() < 1e-10
+    assert np.abs(ps.ay[fluid]).max() < 1e-10
+
+
+def test_steady_couette_profile_is_decelerated_under_the_lid_with_the_mirror():
+    """What the extension removes: with the mirror the first row under the lid is decelerated
+    (measured a = -0.162, where nu U/H^2 = 0.1) and the next two rows pushed (+0.072, +0.012), so
+    the wall stress of a linear layer comes out 1.9 % low."""
+    case, ps = _couette_rates("mirror")
+    fluid = ps.kind == FLUID
+    first_row = fluid & (np.abs(ps.y - (case.domain.height - 0.5 * case.dx)) < 0.25 * case.dx)
+    assert ps.ax[first_row].mean() == pytest.approx(-0.1615, abs=2e-3)
 
 
 def _startup_error(name: str, mode: str, times, spacing: float) -> list[float]:

@@ -156,6 +156,22 @@ class DeltaSPHScheme:
         if timer.enabled:
             timer.mark("pass2", t0)
 
+    def _surface_offsets(self, ps: ParticleSet, wanted):
+        """(k, particle indices, offset x, offset y) for each body k where ``wanted(k)``: the vector
+        from each of its particles to the nearest surface point, in the world frame (the offset in
+        body coordinates turned by the body's angle). Bodies with no particles are skipped."""
+        states = self._states_at[1] if self._states_at is not None else None
+        index = np.flatnonzero(ps.kind == BODY)
+        owner = ps.body[index]
+        for k, b in enumerate(self.bodies):
+            sel = index[owner == k]
+            if sel.size == 0 or not wanted(k):
+                continue
+            ox, oy = surface_offset(b.shape, ps.x_ref[sel], ps.y_ref[sel])
+            theta = states[k, 2] if states is not None else 0.0
+            c, s = math.cos(theta), math.sin(theta)
+            yield k, sel, c * ox - s * oy, s * ox + c * oy
+
     def set_body_surface_velocity(self, ps: ParticleSet) -> bool:
         """Put in (u_visc, v_visc) of each body particle the rigid velocity at its nearest surface
         point, u_s + omega x (x_surface - x), for the no-slip mirror of the wall pass; return
@@ -164,43 +180,26 @@ class DeltaSPHScheme:
         states = self._states_at[1] if self._states_at is not None else None
         if states is None or not np.any(states[:, 5]):
             return False
-        index = np.flatnonzero(ps.kind == BODY)
-        owner = ps.body[index]
-        for k, b in enumerate(self.bodies):
-            omega = states[k, 5]
-            sel = index[owner == k]
-            if omega == 0.0 or sel.size == 0:
-                ps.u_visc[sel] = ps.us[sel]
-                ps.v_visc[sel] = ps.vs[sel]
-                continue
-            ox, oy = surface_offset(b.shape, ps.x_ref[sel], ps.y_ref[sel])
-            c, s = math.cos(states[k, 2]), math.sin(states[k, 2])
-            ps.u_visc[sel] = ps.us[sel] - omega * (s * ox + c * oy)
-            ps.v_visc[sel] = ps.vs[sel] + omega * (c * ox - s * oy)
+        body = ps.kind == BODY
+        ps.u_visc[body] = ps.us[body]
+        ps.v_visc[body] = ps.vs[body]
+        for k, sel, wx, wy in self._surface_offsets(ps, lambda k: states[k, 5] != 0.0):
+            ps.u_visc[sel] -= states[k, 5] * wy
+            ps.v_visc[sel] += states[k, 5] * wx
         return True
 
     def set_body_normals(self, ps: ParticleSet) -> None:
         """Depth below the surface and unit normal into the body of every body particle, from its
-        offset to the nearest surface point (in body coordinates, turned by the body's angle), for
-        the gradient extension of the wall pass. Zero depth elsewhere."""
+        offset to the nearest surface point, for the gradient extension of the wall pass. Zero
+        depth elsewhere."""
         if self.body_normals[0].size != ps.n:
             self.body_normals = (np.zeros(ps.n), np.zeros(ps.n), np.zeros(ps.n))
         nx, ny, depth = self.body_normals
         depth[:] = 0.0
-        states = self._states_at[1] if self._states_at is not None else None
-        index = np.flatnonzero(ps.kind == BODY)
-        owner = ps.body[index]
-        for k, b in enumerate(self.bodies):
-            sel = index[owner == k]
-            if sel.size == 0:
-                continue
-            ox, oy = surface_offset(b.shape, ps.x_ref[sel], ps.y_ref[sel])
-            theta = states[k, 2] if states is not None else 0.0
-            c, s = math.cos(theta), math.sin(theta)
-            ox, oy = c * ox - s * oy, s * ox + c * oy
-            d = np.hypot(ox, oy)
+        for _, sel, wx, wy in self._surface_offsets(ps, lambda k: True):
+            d = np.hypot(wx, wy)
             inv = np.where(d > 0.0, 1.0 / np.where(d > 0.0, d, 1.0), 0.0)
-            nx[sel], ny[sel], depth[sel] = -ox * inv, -oy * inv, d
+            nx[sel], ny[sel], depth[sel] = -wx * inv, -wy * inv, d
 
     def set_wall_velocity(self, ps: ParticleSet, t: float) -> None:
         """Solid velocity u_s of wall particles at time t (only walls that ramp up change)."""

@@ -145,7 +145,7 @@ def main() -> None:
         swirl = lbm_swirl(cached_lbm_field(1000.0, n, end, args.runs))
         cm = cached_run_lbm(1000.0, n, end, args.runs)["cm"]
         rows.append({"solver": "lbmpy", "resolution": f"{n}^2", "t": end, "swirl": swirl, "cm": cm})
-    ref = rows[len(SPACINGS) + len(args.cells) - 1]["swirl"]
+    ref = rows[-1]["swirl"]  # the finest lbmpy at Re = 1000 (the lower-Re rows come after)
     path = {"points": [{"where": w, "x": x, "y": y, "component": c} for w, x, y, c in PATH_POINTS],
             f"lbmpy {args.cells[-1]}^2": path_velocities(None, cached_lbm_field(1000.0, args.cells[-1], end, args.runs))}
     for dx in SPACINGS:

@@ -28,14 +28,15 @@ from ..particles import BODY, FLUID, WALL
 
 
 @njit(cache=True, inline="always")
-def wall_gradient_extension(us, vs, zeta, s1, s2, s3, s4, du_mean, dv_mean, sw, au1, au2, av1, av2):
+def wall_gradient_extension(us, vs, zeta, s2, s3, s4, au1, au2, av1, av2, du_mean, dv_mean, eta_mean):
     """Viscous velocity of a wall particle at depth zeta: the fluid's velocity extended linearly
     through the wall surface with its wall-normal gradient a,
 
         u_visc = u_wall - a zeta,   u_f - u_wall = a eta + b eta^2   (weighted least squares)
 
     over the fluid neighbours f at distance eta from the surface (weights W_wf; the sums
-    s_k = sum W eta^k, au_k = sum W (u_f - u_wall) eta^k). Adami's mirror 2 u_wall - u~ is the
+    s_k = sum W eta^k, au_k = sum W (u_f - u_wall) eta^k; the Shepard means u~ - u_wall and
+    eta~ for the fallback). Adami's mirror 2 u_wall - u~ is the
     same extension with the gradient (u~ - u_wall)/zeta: it assumes the mean fluid neighbour lies
     as far from the surface as the wall particle does, which holds only for the first layer, so
     deeper layers get too small a velocity and the wall stress of a layer a few spacings thick
@@ -49,7 +50,6 @@ def wall_gradient_extension(us, vs, zeta, s1, s2, s3, s4, du_mean, dv_mean, sw, 
         a_u = (au1 * s4 - au2 * s3) / det
         a_v = (av1 * s4 - av2 * s3) / det
     else:
-        eta_mean = s1 / sw
         a_u = du_mean / eta_mean
         a_v = dv_mean / eta_mean
     return us - a_u * zeta, vs - a_v * zeta
@@ -102,19 +102,26 @@ def wall_boundary_pass(
             continue
         xi = x[i]
         yi = y[i]
-        # the wall particle's depth below the fluid box and the unit normal into the wall
-        nxw = xi - min(max(xi, xlo), xhi)
-        nyw = yi - min(max(yi, ylo), yhi)
-        zeta = np.sqrt(nxw * nxw + nyw * nyw)
-        fit = wall_gradient and not is_body and zeta > 0.0
-        if (fit or normal_ghost) and zeta > 0.0:
-            nxw /= zeta
-            nyw /= zeta
-        if is_body and body_gradient:
-            nxw = body_nx[i]
-            nyw = body_ny[i]
-            zeta = body_depth[i]
-            fit = zeta > 0.0
+        # the particle's depth below the solid's surface and the unit normal into the solid:
+        # for walls from the fluid box, for bodies from set_body_normals
+        nxw = 0.0
+        nyw = 0.0
+        zeta = 0.0
+        if is_body:
+            if body_gradient:
+                nxw = body_nx[i]
+                nyw = body_ny[i]
+                zeta = body_depth[i]
+            fit = body_gradient and zeta > 0.0
+        else:
+            if wall_gradient or normal_ghost:
+                nxw = xi - min(max(xi, xlo), xhi)
+                nyw = yi - min(max(yi, ylo), yhi)
+                zeta = np.sqrt(nxw * nxw + nyw * nyw)
+                if zeta > 0.0:
+                    nxw /= zeta
+                    nyw /= zeta
+            fit = wall_gradient and zeta > 0.0
         # the solid's velocity at the surface point between the particle and its fluid neighbours
         surface_u = us[i]
         surface_v = vs[i]
@@ -175,9 +182,9 @@ def wall_boundary_pass(
                     u_mirror[i] = su * inv - 2.0 * dun * nxw
                     v_mirror[i] = sv * inv - 2.0 * dun * nyw
             if fit and s1 > 0.0:
-                u_visc[i], v_visc[i] = wall_gradient_extension(surface_u, surface_v, zeta, s1, s2, s3, s4,
-                                                               su * inv - surface_u, sv * inv - surface_v,
-                                                               sw, au1, au2, av1, av2)
+                u_visc[i], v_visc[i] = wall_gradient_extension(surface_u, surface_v, zeta, s2, s3, s4,
+                                                               au1, au2, av1, av2, su * inv - surface_u,
+                                                               sv * inv - surface_v, s1 * inv)
             if not is_body:
                 p_w = (sp + gx * srx + gy * sry) * inv
                 rho[i] = 1.0 + (p_w - p_background) / c2
