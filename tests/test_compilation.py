@@ -31,12 +31,12 @@ def test_recorded_kernels_are_those_the_step_calls(name):
 
 
 CHILD = textwrap.dedent("""
-    import json, sys, time
+    import hashlib, json, sys
     from numba.core import event
     from sphdfib import load_case
     from sphdfib.compilation import precompile
     from sphdfib.simulation import Simulation
-    case = load_case(sys.argv[1], ["numerics.spacing=0.05"])
+    case = load_case(sys.argv[1], sys.argv[3:])
     report = precompile(case)
     compiled = []
     class Listener(event.Listener):
@@ -46,22 +46,40 @@ CHILD = textwrap.dedent("""
             pass
     with event.install_listener("numba:compile", Listener()):
         sim = Simulation(case)
-        sim.advance()
-    print(json.dumps({"report": report, "compiled_in_first_step": compiled}))
+        for _ in range(int(sys.argv[2])):
+            sim.advance()
+    state = hashlib.sha256(b"".join(getattr(sim.ps, k).tobytes() for k in ("x", "y", "u", "v", "rho")))
+    print(json.dumps({"report": report, "compiled_in_run": compiled, "state": state.hexdigest()}))
 """)
+
+
+def _run_child(case: str, steps: int, cache: Path, *overrides: str) -> dict:
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
+    out = subprocess.run([sys.executable, "-c", CHILD, str(CASES / case), str(steps), *overrides], env=env,
+                         check=True, capture_output=True, text=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
 
 
 @pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="needs two cores")
 def test_precompile_from_an_empty_cache_leaves_nothing_to_the_first_step(tmp_path):
     """From an empty numba cache, precompile compiles the Taylor-Green step over two processes,
     and the first step then compiles no kernel of its own."""
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
-    out = subprocess.run([sys.executable, "-c", CHILD, str(CASES / "taylor_green.toml")], env=env, check=True,
-                         capture_output=True, text=True).stdout
-    got = json.loads(out.strip().splitlines()[-1])
+    got = _run_child("taylor_green.toml", 1, tmp_path, "numerics.spacing=0.05")
     assert got["report"]["processes"] == 2
     assert got["report"]["kernels"] >= 15
-    assert got["compiled_in_first_step"] == []
+    assert got["compiled_in_run"] == []
+
+
+def test_the_first_run_after_an_install_equals_later_runs_to_the_bit(tmp_path):
+    """The quick start (walls, an oscillating body), 20 steps from an empty numba cache and again
+    from the cache that run filled: the same state to the bit. With the kernels compiled in the
+    first run's own process (numba's JIT, not the cache's object code) the two differed from
+    step 1 on in the density diffusion rate, and from step 15 on in the loads (compilation.py)."""
+    cold = _run_child("quickstart.toml", 20, tmp_path)
+    warm = _run_child("quickstart.toml", 20, tmp_path)
+    assert cold["report"]["kernels"] >= 15 and warm["report"]["kernels"] == 0
+    assert cold["compiled_in_run"] == [] and warm["compiled_in_run"] == []
+    assert cold["state"] == warm["state"]
 
 
 def test_every_recorded_signature_rebuilds_its_types():
@@ -75,8 +93,8 @@ def test_every_recorded_signature_rebuilds_its_types():
 def test_shares_balance_the_recorded_seconds_and_keep_a_kernels_signatures_together():
     entries = [{"kernel": f"k{i}", "seconds": s} for i, s in enumerate([3.0, 2.5, 2.0, 1.0, 0.5, 0.5])]
     entries += [{"kernel": "k5", "seconds": 0.25}, {"kernel": "k5", "seconds": 0.25}]  # two signatures
-    a, b = shares(entries, 2, start_up=1.0)
-    load = [sum(e["seconds"] for e in a), 1.0 + sum(e["seconds"] for e in b)]
+    a, b = shares(entries, 2)
+    load = [sum(e["seconds"] for e in a), sum(e["seconds"] for e in b)]
     assert sorted(e["kernel"] for e in a + b) == sorted(e["kernel"] for e in entries)
     assert abs(load[0] - load[1]) <= 0.5
     assert {e["kernel"] for e in a}.isdisjoint({e["kernel"] for e in b})

@@ -3,9 +3,19 @@
 numba compiles a kernel the first time it is called, one after the other in the order the step
 calls them, on one core: 12-16 s for the first step after an install on the 2-core machine of
 benchmarks/README.md, most of it LLVM optimising the three parallel pair passes. The
-compilations are independent, so ``precompile`` hands them out over the run's threads instead: a
-few helper processes (``python -m sphdfib.compilation compile``) and this process each compile a
-share, the helpers write theirs to the numba cache, and the step then loads them from it.
+compilations are independent, so ``precompile`` hands them out over the run's threads instead:
+helper processes (``python -m sphdfib.compilation compile``) each compile a share and write it to
+the numba cache, and the step then loads every kernel from it.
+
+This process compiles none itself, so that a run always executes the cache's machine code. numba
+emits the code it runs after compiling in-process through LLVM's JIT, and the code it writes to
+the cache through LLVM's object emitter, and with fastmath the two schedule and reassociate the
+pair sums differently (the momentum pass's vector loop, compared instruction by instruction). So
+a run whose kernels were compiled in its own process differed in the last bit, from step 15 of
+the quick start on, from every later run that loaded them, and its Morison C_d by 0.3 % after
+10,560 steps. Compiled by helpers, the first run after an install is the same to the bit as the
+later ones. A kernel the helpers could not compile still compiles at its first call, correctly,
+in this process's JIT.
 
 numba updates a function's cache index by reading, extending and rewriting it, with no lock, so
 two processes saving two signatures of one function at once can lose one or give both the same
@@ -44,8 +54,6 @@ RECORDED_CASES = ("taylor_green", "couette", "cavity_re100", "quickstart", "cavi
                   "dam_break", "hydrostatic_tank", "freesurface_cylinder", "standing_wave")
 #: below this many seconds of compilation a helper process costs more than it saves
 MIN_PARALLEL_SECONDS = 2.0
-#: seconds a helper process takes to import numpy, numba and sphdfib before it compiles
-HELPER_START_UP = 1.0
 
 
 def step_features(case: Case) -> str:
@@ -288,15 +296,14 @@ def compile_entries(entries: list[dict]) -> int:
     return done
 
 
-def shares(entries: list[dict], n: int, start_up: float = 0.0) -> list[list[dict]]:
-    """Split the entries into ``n`` shares that finish together, longest first, with all the
-    signatures of a kernel in one share: the first share is this process's, the others start
-    ``start_up`` seconds later (a helper's imports)."""
+def shares(entries: list[dict], n: int) -> list[list[dict]]:
+    """Split the entries into ``n`` shares that finish together (longest first onto the least
+    loaded), with all the signatures of a kernel in one share."""
     kernels: dict[str, list[dict]] = collections.defaultdict(list)
     for e in entries:
         kernels[e["kernel"]].append(e)
     bins: list[list[dict]] = [[] for _ in range(n)]
-    load = [0.0] + [start_up] * (n - 1)
+    load = [0.0] * n
     for group in sorted(kernels.values(), key=lambda g: -sum(e["seconds"] for e in g)):
         k = load.index(min(load))
         bins[k].extend(group)
@@ -336,15 +343,14 @@ def _precompile(case: Case, workers: int | None) -> dict:
     n = max(1, min(threads, 4, _usable_cores(), len(todo), int(total // MIN_PARALLEL_SECONDS) or 1))
     if n > 1 and not _locked_cache():
         n = 1
-    parts = shares(todo, n, HELPER_START_UP)
+    parts = shares(todo, n)
     helpers = []
+    done = 0
     try:
-        for part in parts[1:]:
+        for part in parts:  # all to helpers: this process then runs the cache's code (module docstring)
             helpers.append(subprocess.Popen(
                 [sys.executable, "-m", "sphdfib.compilation", "compile", json.dumps(part)],
                 stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
-        done = compile_entries(parts[0])
-        t_own = time.perf_counter()
         for p in helpers:
             out, err = p.communicate()
             try:
@@ -356,9 +362,8 @@ def _precompile(case: Case, workers: int | None) -> dict:
             if p.poll() is None:
                 p.kill()
     t_end = time.perf_counter()
-    report.update(kernels=done, processes=n, seconds=t_end - t0, own_seconds=t_own - t0,
-                  waited_seconds=t_end - t_own)
-    log.info("compiled %d of %d kernels ahead in %.1f s over %d processes (numba cache was cold)", done,
+    report.update(kernels=done, processes=n, seconds=t_end - t0)
+    log.info("compiled %d of %d kernels ahead in %.1f s over %d helper processes (numba cache was cold)", done,
              len(todo), report["seconds"], n)
     return report
 
