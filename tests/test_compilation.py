@@ -110,3 +110,28 @@ def test_coarse_copy_keeps_the_options_and_builds(name):
     assert copy.numerics.spacing >= case.numerics.spacing
     assert copy.time.max_steps == 2
     assert Simulation(copy).ps.n < 40000  # the free-surface tank is 72 D long
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="forked helpers are Linux-only")
+def test_a_failing_or_stuck_helper_costs_its_kernels_not_the_run(monkeypatch):
+    """A forked helper whose entry cannot be compiled, or that raises, reports 0 compiled (those
+    kernels then compile at their first call); one still busy at the deadline is given up on
+    at the deadline and killed."""
+    import time
+
+    from sphdfib import compilation
+
+    h = compilation._Helper([{"kernel": "sphdfib.no_such_module:kernel", "signature": "()"}], fork=True)
+    assert h.result(time.monotonic() + 60) == 0
+    h.kill()
+    monkeypatch.setattr(compilation, "compile_entries", lambda part: 1 / 0)
+    h = compilation._Helper([], fork=True)
+    assert h.result(time.monotonic() + 60) == 0
+    h.kill()
+    monkeypatch.setattr(compilation, "compile_entries", lambda part: (time.sleep(30), 1)[1])
+    h = compilation._Helper([], fork=True)
+    t0 = time.monotonic()
+    assert h.result(t0 + 0.5) == 0
+    assert time.monotonic() - t0 < 5
+    h.kill()
+    assert h.pid is None

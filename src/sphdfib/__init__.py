@@ -10,6 +10,10 @@ Public API::
 
 __version__ = "0.1.0"
 
+from .startup import preload_cython_blas  # noqa: E402
+
+preload_cython_blas()  # before numba's first compile or cache load (startup.py)
+
 from .case import Case, CaseError, load_case  # noqa: E402
 from .rundir import open_run  # noqa: E402
 from .runner import run_case as run  # noqa: E402

@@ -4,8 +4,11 @@ numba compiles a kernel the first time it is called, one after the other in the 
 calls them, on one core: 12-16 s for the first step after an install on the 2-core machine of
 benchmarks/README.md, most of it LLVM optimising the three parallel pair passes. The
 compilations are independent, so ``precompile`` hands them out over the run's threads instead:
-helper processes (``python -m sphdfib.compilation compile``) each compile a share and write it to
-the numba cache, and the step then loads every kernel from it.
+helper processes each compile a share and write it to the numba cache, and the step then loads
+every kernel from it. On Linux the helpers are forked from this process, so they start with
+numpy, numba and sphdfib imported (0.8-1.6 s sooner done on the quick start than fresh
+interpreters); elsewhere, or with other Python threads running, they are ``python -m
+sphdfib.compilation compile``.
 
 This process compiles none itself, so that a run always executes the cache's machine code. numba
 emits the code it runs after compiling in-process through LLVM's JIT, and the code it writes to
@@ -38,6 +41,7 @@ import json
 import logging
 import os
 import pkgutil
+import select
 import subprocess
 import sys
 import time
@@ -54,6 +58,9 @@ RECORDED_CASES = ("taylor_green", "couette", "cavity_re100", "quickstart", "cavi
                   "dam_break", "hydrostatic_tank", "freesurface_cylinder", "standing_wave")
 #: below this many seconds of compilation a helper process costs more than it saves
 MIN_PARALLEL_SECONDS = 2.0
+#: seconds after which precompile stops waiting for its helpers (their kernels then compile at
+#: their first call); a share takes 5-20 s on the machine of benchmarks/README.md
+HELPER_TIMEOUT = 600.0
 
 
 def step_features(case: Case) -> str:
@@ -318,11 +325,91 @@ def _usable_cores() -> int:
         return os.cpu_count() or 1
 
 
+def _can_fork() -> bool:
+    """Whether a helper may be forked from this process: on Linux, with no other Python thread.
+    numba's thread pool may be started (``get_num_threads`` starts it): between parallel regions
+    its threads wait, and the helper never runs parallel code, only the compiler."""
+    import threading
+
+    return sys.platform.startswith("linux") and hasattr(os, "fork") and threading.active_count() == 1
+
+
+class _Helper:
+    """A process compiling one share of the entries into the numba cache. Forked from this
+    process where that is safe: it starts with numpy, numba and sphdfib already imported (about
+    1 s a fresh interpreter spends first). Otherwise ``python -m sphdfib.compilation compile``."""
+
+    def __init__(self, part: list[dict], fork: bool):
+        self.proc: subprocess.Popen | None = None
+        self.pid: int | None = None
+        if not fork:
+            self.proc = subprocess.Popen(
+                [sys.executable, "-m", "sphdfib.compilation", "compile", json.dumps(part)],
+                stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            return
+        read_end, write_end = os.pipe()
+        pid = os.fork()
+        if pid == 0:  # the helper: compile, report through the pipe, and leave without cleanup
+            status = 1
+            try:
+                os.close(read_end)
+                _locked_cache()
+                os.write(write_end, json.dumps({"compiled": compile_entries(part)}).encode())
+                status = 0
+            except BaseException:
+                import traceback
+
+                traceback.print_exc()
+            finally:
+                os._exit(status)
+        os.close(write_end)
+        self.pid, self.fd = pid, read_end
+
+    def result(self, deadline: float) -> int:
+        """How many entries it compiled (0, with a warning, if it failed or is still at it at
+        ``deadline``, a ``time.monotonic`` time: those entries compile at their first call)."""
+        if self.proc is not None:
+            try:
+                out, err = self.proc.communicate(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                out, err = "", "timed out"
+            code = self.proc.returncode
+        else:
+            chunks, code = [], "timed out"
+            while select.select([self.fd], [], [], max(0.0, deadline - time.monotonic()))[0]:
+                chunk = os.read(self.fd, 65536)
+                if not chunk:  # the helper has exited
+                    _, status = os.waitpid(self.pid, 0)
+                    self.pid, code = None, os.waitstatus_to_exitcode(status)
+                    break
+                chunks.append(chunk)
+            os.close(self.fd)
+            out = b"".join(chunks).decode() if code != "timed out" else ""
+            err = "(its traceback, if any, is on stderr)"
+        try:
+            return int(json.loads(out.strip().splitlines()[-1])["compiled"])
+        except (ValueError, IndexError, KeyError, TypeError):
+            log.warning("precompile helper failed (exit %s): %s", code, err[-500:])
+            return 0
+
+    def kill(self) -> None:
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.kill()
+        if self.pid is not None:
+            try:
+                os.kill(self.pid, 9)
+                os.waitpid(self.pid, 0)
+            except OSError:
+                pass
+            self.pid = None
+
+
 def precompile(case: Case, workers: int | None = None) -> dict:
     """Compile the kernels ``case``'s step will call that the numba cache lacks, over ``workers``
-    processes, this one included (default: the numba threads a run here uses, at most 4 and at
-    most the usable cores). Returns {kernels (compiled ahead), processes, seconds}. With a warm
-    cache it only looks at the cache (about 0.01 s) and starts nothing."""
+    helper processes (default: the numba threads a run here uses, at most 4 and at most the
+    usable cores), while this process waits. Returns {kernels (compiled ahead), processes,
+    seconds, forked}. With a warm cache it only looks at the cache (about 0.01 s) and starts
+    nothing."""
     try:
         return _precompile(case, workers)
     except Exception as exc:  # an optimisation: the step compiles what it needs at its first call
@@ -344,27 +431,22 @@ def _precompile(case: Case, workers: int | None) -> dict:
     if n > 1 and not _locked_cache():
         n = 1
     parts = shares(todo, n)
+    fork = _can_fork()
     helpers = []
     done = 0
     try:
         for part in parts:  # all to helpers: this process then runs the cache's code (module docstring)
-            helpers.append(subprocess.Popen(
-                [sys.executable, "-m", "sphdfib.compilation", "compile", json.dumps(part)],
-                stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
-        for p in helpers:
-            out, err = p.communicate()
-            try:
-                done += int(json.loads(out.strip().splitlines()[-1])["compiled"])
-            except (ValueError, IndexError, KeyError, TypeError):  # its kernels compile at their first call
-                log.warning("precompile helper failed (exit %d): %s", p.returncode, err[-500:])
+            helpers.append(_Helper(part, fork))
+        deadline = time.monotonic() + HELPER_TIMEOUT
+        for h in helpers:
+            done += h.result(deadline)
     finally:
-        for p in helpers:
-            if p.poll() is None:
-                p.kill()
+        for h in helpers:
+            h.kill()
     t_end = time.perf_counter()
-    report.update(kernels=done, processes=n, seconds=t_end - t0)
-    log.info("compiled %d of %d kernels ahead in %.1f s over %d helper processes (numba cache was cold)", done,
-             len(todo), report["seconds"], n)
+    report.update(kernels=done, processes=n, seconds=t_end - t0, forked=fork)
+    log.info("compiled %d of %d kernels ahead in %.1f s over %d helper processes (%s; numba cache was cold)", done,
+             len(todo), report["seconds"], n, "forked" if fork else "new interpreters")
     return report
 
 
