@@ -70,6 +70,32 @@ def test_precompile_from_an_empty_cache_leaves_nothing_to_the_first_step(tmp_pat
     assert got["compiled_in_run"] == []
 
 
+API_CHILD = textwrap.dedent("""
+    import json, sys
+    from numba.core import event
+    from sphdfib import Simulation, load_case
+    compiled = []
+    class Listener(event.Listener):
+        def on_start(self, ev):
+            compiled.append(ev.data["dispatcher"].py_func.__name__)
+        def on_end(self, ev):
+            pass
+    with event.install_listener("numba:compile", Listener()):  # this process only, not its helpers
+        sim = Simulation(load_case(sys.argv[1], ["numerics.spacing=0.05"]))
+        sim.advance()
+    print(json.dumps(compiled))
+""")
+
+
+def test_a_script_s_simulation_also_runs_the_cache_s_code(tmp_path):
+    """``Simulation(case)`` from an empty cache compiles the step ahead in helpers: nothing is
+    compiled in the script's own process."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    out = subprocess.run([sys.executable, "-c", API_CHILD, str(CASES / "taylor_green.toml")], env=env, check=True,
+                         capture_output=True, text=True).stdout
+    assert json.loads(out.strip().splitlines()[-1]) == []
+
+
 def test_the_first_run_after_an_install_equals_later_runs_to_the_bit(tmp_path):
     """The quick start (walls, an oscillating body), 20 steps from an empty numba cache and again
     from the cache that run filled: the same state to the bit. With the kernels compiled in the

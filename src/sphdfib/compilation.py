@@ -175,7 +175,7 @@ def used_kernels(case: Case) -> tuple[list[dict], dict[str, float]]:
 
     timer = CompileTimer()
     with event.install_listener("numba:compile", timer.listener()):
-        sim = Simulation(coarse_copy(case))
+        sim = Simulation(coarse_copy(case), precompile=False)  # record what the step compiles itself
         while not sim.finished:
             sim.advance()
     entries = [{"kernel": name, "signature": repr(sig)}

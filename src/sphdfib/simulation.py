@@ -119,9 +119,16 @@ class Simulation:
     """Time loop of one case: ``Simulation(case).run()``."""
 
     def __init__(self, case: Case, particles: ParticleSet | None = None, t: float = 0.0, step: int = 0,
-                 motions: dict | None = None):
+                 motions: dict | None = None, precompile: bool = True):
         """``motions`` (optional) maps body names to motion objects that replace the case's motion
-        of those bodies: any law of time through ``sphdfib.bodies.UserMotion``."""
+        of those bodies: any law of time through ``sphdfib.bodies.UserMotion``. With
+        ``precompile`` (the default) the kernels the step needs that numba's cache lacks are
+        compiled into it first, by helper processes, so that this run executes the cache's code
+        like every later run (compilation.py; about 0.01 s when the cache is warm)."""
+        if precompile:
+            from .compilation import precompile as compile_ahead
+
+            compile_ahead(case)
         self.case = case
         bodies = build_bodies(case, motions=motions)
         self.ps = particles if particles is not None else build_particles(case, bodies)
