@@ -36,15 +36,15 @@ CHILD = textwrap.dedent("""
     from sphdfib import load_case
     from sphdfib.compilation import precompile
     from sphdfib.simulation import Simulation
-    case = load_case(sys.argv[1], sys.argv[3:])
-    report = precompile(case)
+    case = load_case(sys.argv[1], sys.argv[4:])
+    report = precompile(case) if sys.argv[3] == "explicit" else None  # else Simulation's own
     compiled = []
     class Listener(event.Listener):
         def on_start(self, ev):
             compiled.append(ev.data["dispatcher"].py_func.__name__)
         def on_end(self, ev):
             pass
-    with event.install_listener("numba:compile", Listener()):
+    with event.install_listener("numba:compile", Listener()):  # this process only, not its helpers
         sim = Simulation(case)
         for _ in range(int(sys.argv[2])):
             sim.advance()
@@ -53,9 +53,10 @@ CHILD = textwrap.dedent("""
 """)
 
 
-def _run_child(case: str, steps: int, cache: Path, *overrides: str) -> dict:
+def _run_child(case: str, steps: int, cache: Path, *overrides: str, explicit: bool = True) -> dict:
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
-    out = subprocess.run([sys.executable, "-c", CHILD, str(CASES / case), str(steps), *overrides], env=env,
+    how = "explicit" if explicit else "simulation"
+    out = subprocess.run([sys.executable, "-c", CHILD, str(CASES / case), str(steps), how, *overrides], env=env,
                          check=True, capture_output=True, text=True).stdout
     return json.loads(out.strip().splitlines()[-1])
 
@@ -70,30 +71,11 @@ def test_precompile_from_an_empty_cache_leaves_nothing_to_the_first_step(tmp_pat
     assert got["compiled_in_run"] == []
 
 
-API_CHILD = textwrap.dedent("""
-    import json, sys
-    from numba.core import event
-    from sphdfib import Simulation, load_case
-    compiled = []
-    class Listener(event.Listener):
-        def on_start(self, ev):
-            compiled.append(ev.data["dispatcher"].py_func.__name__)
-        def on_end(self, ev):
-            pass
-    with event.install_listener("numba:compile", Listener()):  # this process only, not its helpers
-        sim = Simulation(load_case(sys.argv[1], ["numerics.spacing=0.05"]))
-        sim.advance()
-    print(json.dumps(compiled))
-""")
-
-
 def test_a_script_s_simulation_also_runs_the_cache_s_code(tmp_path):
     """``Simulation(case)`` from an empty cache compiles the step ahead in helpers: nothing is
     compiled in the script's own process."""
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
-    out = subprocess.run([sys.executable, "-c", API_CHILD, str(CASES / "taylor_green.toml")], env=env, check=True,
-                         capture_output=True, text=True).stdout
-    assert json.loads(out.strip().splitlines()[-1]) == []
+    got = _run_child("taylor_green.toml", 1, tmp_path, "numerics.spacing=0.05", explicit=False)
+    assert got["compiled_in_run"] == []
 
 
 def test_the_first_run_after_an_install_equals_later_runs_to_the_bit(tmp_path):
