@@ -41,7 +41,7 @@ case = load_case(sys.argv[2], sys.argv[3:])
 t1, c1 = time.perf_counter(), time.process_time()
 report = precompile(case) if parallel else {"processes": 0, "kernels": 0}
 tp, cp = time.perf_counter(), time.process_time()
-sim = Simulation(case)
+sim = Simulation(case, precompile=False)  # precompiled above, or not at all (--serial)
 t2, c2 = time.perf_counter(), time.process_time()
 sim.advance()
 t3, c3 = time.perf_counter(), time.process_time()

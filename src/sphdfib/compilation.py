@@ -435,7 +435,7 @@ def _precompile(case: Case, workers: int | None) -> dict:
     import numba
 
     t0 = time.perf_counter()
-    report = {"kernels": 0, "processes": 1, "seconds": 0.0}
+    report = {"kernels": 0, "processes": 0, "seconds": 0.0}
     todo = cold(recorded(step_features(case)))
     if not todo:
         return report

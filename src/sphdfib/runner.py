@@ -98,12 +98,9 @@ def run_case(case: Case, out: str | Path, *, resume: bool = False, overwrite: bo
     SimulationDiverged (after writing a checkpoint and a snapshot) if the run goes unstable, and
     RunInterrupted on SIGINT/SIGTERM (after writing a checkpoint).
     """
-    from .compilation import precompile  # here, so that ``python -m sphdfib.compilation`` runs it only once
-
     rd = RunDirectory(out, case, resume=resume, overwrite=overwrite, motions=motions)
     rd.check_resume()  # every refusal before any compute, the compilation included
-    precompile(case)  # a cold numba cache: compile the step on all its threads, not one kernel at a time
-    sim = rd.start()
+    sim = rd.start()  # Simulation(...) compiles a cold numba cache's kernels ahead, on all threads
     show_bar = sys.stderr.isatty() if progress is None else progress
     prog = _Progress(sim, case.output.log_every, show_bar)
     previous = {}

@@ -455,14 +455,14 @@ def run_point(case_toml: str, run_dir: str, threads: int, data_dir: str | None =
 
 def warm_numba_cache(case: Case) -> float:
     """Compile (or load) the step once in this process, so that the workers load it from the cache:
-    the recorded kernels over every core (compilation.precompile), then two steps of a coarse copy
-    of the case for anything not recorded."""
-    from .compilation import coarse_copy, precompile
+    building a coarse copy of the case (which keeps the features that choose the kernels) compiles
+    the recorded kernels over every core (compilation.precompile), and its two steps anything not
+    recorded."""
+    from .compilation import coarse_copy
     from .simulation import Simulation
 
     t0 = time.perf_counter()
     try:
-        precompile(case)
         sim = Simulation(coarse_copy(case))
         while not sim.finished:
             sim.advance()

@@ -171,16 +171,16 @@ def wall_boundary_pass(
             inv = 1.0 / sw
             u_visc[i] = 2.0 * surface_u - su * inv
             v_visc[i] = 2.0 * surface_v - sv * inv
-            if (wall_gradient or normal_ghost) and not is_body:
+            if normal_ghost and not is_body and zeta > 0.0:
+                # reflect only the normal component (relative to the wall's): the ghost field
+                # is then divergence-free with the fluid's, where the full mirror adds
+                # -2 du_t/dt along a wall on which the tangential flow varies (corners)
+                dun = (su * inv - surface_u) * nxw + (sv * inv - surface_v) * nyw
+                u_mirror[i] = su * inv - 2.0 * dun * nxw
+                v_mirror[i] = sv * inv - 2.0 * dun * nyw
+            elif (wall_gradient or normal_ghost) and not is_body:
                 u_mirror[i] = u_visc[i]
                 v_mirror[i] = v_visc[i]
-                if normal_ghost and zeta > 0.0:
-                    # reflect only the normal component (relative to the wall's): the ghost field
-                    # is then divergence-free with the fluid's, where the full mirror adds
-                    # -2 du_t/dt along a wall on which the tangential flow varies (corners)
-                    dun = (su * inv - surface_u) * nxw + (sv * inv - surface_v) * nyw
-                    u_mirror[i] = su * inv - 2.0 * dun * nxw
-                    v_mirror[i] = sv * inv - 2.0 * dun * nyw
             if fit and s1 > 0.0:
                 u_visc[i], v_visc[i] = wall_gradient_extension(surface_u, surface_v, zeta, s2, s3, s4,
                                                                au1, au2, av1, av2, su * inv - surface_u,
