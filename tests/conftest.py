@@ -61,22 +61,26 @@ class Lattice:
         self.L = L
 
     def passes(self, c0=10.0, delta=0.1, nu=1.0, c_corr=1.0, renormalise=True, accel=(0.0, 0.0),
-               hydro_coef=(0.0, 0.0), shift_coef=0.0):
+               hydro_coef=(0.0, 0.0), shift_coef=0.0, uncut=False):
+        """Pass 1, 2 and 3. ``uncut``: passes 2 and 3 visit every stencil candidate, not only those
+        left after pass 1's cuts (neighbours.cell_trims)."""
         ps, g = self.ps, self.grid
         alpha = kernel_alpha(self.h, 2)
         equation_of_state(ps.rho, ps.mass, c0, 0.0, ps.pterm, ps.vol)
         renormalisation_pass(ps.x, ps.y, ps.u, ps.v, ps.rho, ps.vol, ps.cell_start, ps.occupied, ps.n_occupied,
-                             ps.candidates, g.ncx, g.ncy, g.period_x, g.period_y, 1 / self.h, alpha, c_corr, renormalise,
+                             ps.trims, ps.candidates, g.ncx, g.ncy, g.period_x, g.period_y, 1 / self.h, alpha, c_corr, renormalise,
                              shift_coef, 1.0 / wendland_c2(self.dx, 1 / self.h, alpha), ps.kind, ps.surface, ps.surface_next,
                              ps.grad_rho_x, ps.grad_rho_y, ps.visc_corr_x, ps.visc_corr_y,
                              ps.shift_x, ps.shift_y)
+        if uncut:
+            ps.trims[:] = 0
         momentum_pass(ps.x, ps.y, ps.u, ps.v, ps.rho, ps.mass, ps.vol, ps.pterm, ps.grad_rho_x,
                    ps.grad_rho_y, ps.visc_corr_x, ps.visc_corr_y, ps.cell_start, ps.occupied, ps.n_occupied,
-                   ps.candidates, g.ncx, g.ncy,
+                   ps.trims, ps.candidates, g.ncx, g.ncy,
                    g.period_x, g.period_y, 1 / self.h, alpha, delta * self.h * c0,
                    hydro_coef[0], hydro_coef[1], nu, accel[0], accel[1], ps.kind, True,
                       self.diffusion_rate, ps.ax, ps.ay)
-        continuity_pass(ps.x, ps.y, ps.u, ps.v, ps.mass, ps.cell_start, ps.occupied, ps.n_occupied, ps.candidates,
+        continuity_pass(ps.x, ps.y, ps.u, ps.v, ps.mass, ps.cell_start, ps.occupied, ps.n_occupied, ps.trims, ps.candidates,
                         g.ncx, g.ncy,
                         g.period_x, g.period_y, 1 / self.h, alpha, self.diffusion_rate, ps.density_rate)
         return ps

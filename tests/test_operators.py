@@ -9,7 +9,7 @@ import pytest
 from scipy import integrate
 
 from sphdfib.kernels import kernel_alpha, wendland_c2_f_np, wendland_c2_np
-from sphdfib.neighbours import CellGrid, build_neighbour_order
+from sphdfib.neighbours import N_RANGES, CellGrid, build_neighbour_order, range_image_shift, stencil_ranges
 
 
 # ------------------------------------------------------------------ kernel
@@ -94,6 +94,48 @@ def test_periodic_length_too_short_is_rejected():
     CellGrid.covering(0, 0.5, 0, 1, 0.2, period_x=0.5)  # five cells of 0.1: enough
     with pytest.raises(ValueError, match="at least 2.5 kernel supports"):
         CellGrid.covering(0, 0.45, 0, 1, 0.2, period_x=0.45)
+
+
+@pytest.mark.parametrize("h_over_dx, periodic", [(1.5, True), (2.0, False)])
+def test_stencil_cuts_drop_only_candidates_out_of_reach_and_change_no_rate(lattice, h_over_dx, periodic):
+    """Pass 1 cuts from the ends of each cell's stencil ranges the candidates farther than 2h from
+    the cell's particles (neighbours.cell_trims). Every cut candidate is out of reach of every
+    particle of its cell, the cuts remove a real share of the candidates, and passes 2 and 3 give
+    the same rates with the cuts as over the whole stencil (to round-off: only the order of the
+    vector sums changes)."""
+    lat = lattice(n=24, h_over_dx=h_over_dx, periodic=periodic)
+    ps, g, rng = lat.ps, lat.grid, np.random.default_rng(7)
+    ps.x += rng.uniform(-0.3, 0.3, ps.n) * lat.dx
+    ps.y += rng.uniform(-0.3, 0.3, ps.n) * lat.dx
+    if periodic:
+        ps.x %= lat.L
+        ps.y %= lat.L
+    ps.u[:] = rng.normal(size=ps.n)
+    ps.v[:] = rng.normal(size=ps.n)
+    ps.rho[:] = 1.0 + 0.01 * rng.normal(size=ps.n)
+    ps.sort_by_cell(g)
+    lat.passes()
+    cut = {name: getattr(ps, name).copy() for name in ("ax", "ay", "density_rate")}
+    support, total, removed = 2.0 * lat.h, 0, 0
+    for k in range(ps.n_occupied):
+        c = ps.occupied[k]
+        own = slice(ps.cell_start[c], ps.cell_start[c + 1])
+        ranges = stencil_ranges(ps.cell_start, c, g.ncx, g.ncy, g.period_x > 0, g.period_y > 0)
+        for s in range(N_RANGES):
+            a, b = ranges[2 * s], ranges[2 * s + 1]
+            front, back = ps.trims[k, 2 * s], ps.trims[k, 2 * s + 1]
+            assert front + back <= b - a
+            shx, shy = range_image_shift(c, s, g.ncx, g.ncy, g.period_x, g.period_y)
+            dropped = np.r_[a:a + front, b - back:b]
+            r = np.hypot(ps.x[own, None] - ps.x[dropped] - shx, ps.y[own, None] - ps.y[dropped] - shy)
+            assert r.size == 0 or r.min() >= support
+            total += (b - a) * (own.stop - own.start)
+            removed += dropped.size * (own.stop - own.start)
+    assert removed > 0.15 * total
+    lat.passes(uncut=True)
+    for name, value in cut.items():
+        whole = getattr(ps, name)
+        np.testing.assert_allclose(value, whole, rtol=0, atol=1e-12 * np.abs(whole).max())
 
 
 # ------------------------------------------------------------------ renormalisation

@@ -22,6 +22,10 @@ copied (range_image_shift), because a minimum-image floor per pair kept the long
 vectorising. Each particle still sums its candidates in the same order, whatever the thread
 count.
 
+Pass 1 cuts from the ends of every cell's stencil ranges the candidates farther than 2h from the
+cell's particle box (they give exactly zero; cell_trims) and keeps the cuts for passes 2 and 3:
+the pair loops then visit about a quarter fewer candidates, and the copy stays a vector copy.
+
 Where a stencil row wraps round a periodic x edge it is split into its two contiguous pieces;
 the buffered passes shift each piece by its period as they copy it, and the wall pass, which
 loops over the ranges directly, uses the minimum-image convention per pair. A periodic direction
@@ -207,6 +211,80 @@ def range_image_shift(c, s, ncx, ncy, period_x, period_y):
         elif r >= ncy:
             sy = period_y
     return sx, sy
+
+
+#: the longest stencil range whose cut fits the uint16 trims (a longer one is not cut)
+TRIM_MAX = 65535
+#: the kept candidates' reach, as a multiple of the squared support (2h)^2: a hair over 1, so that no
+#: candidate whose kernel rounds to a non-zero value at r = 2h is cut
+REACH_MARGIN = 1.0 + 1.0e-9
+
+
+@njit(cache=True)
+def particle_box(x, y, start, end):
+    """(x_lo, x_hi, y_lo, y_hi): the bounding box of particles start..end-1 (one cell's)."""
+    xlo = x[start]
+    xhi = xlo
+    ylo = y[start]
+    yhi = ylo
+    for i in range(start + 1, end):
+        xlo = min(xlo, x[i])
+        xhi = max(xhi, x[i])
+        ylo = min(ylo, y[i])
+        yhi = max(yhi, y[i])
+    return xlo, xhi, ylo, yhi
+
+
+@njit(cache=True, fastmath=True)
+def cell_trims(x, y, cell_start, c, ncx, ncy, px_on, py_on, period_x, period_y, reach2, out):
+    """How many candidates to cut from the ends of the stencil ranges of cell ``c``: out[2 s] from
+    the front and out[2 s + 1] from the back of range s (as stencil_ranges numbers them).
+    ``reach2`` is the squared support (2h)^2 times REACH_MARGIN.
+
+    A candidate farther than the support 2h from the bounding box of a cell's particles is
+    farther than 2h from each of them, so every pair term it gives is exactly zero. Such
+    candidates gather at the ends of a stencil row: in its outer cells, and in the outer rows in
+    most of it. Cutting them from the ends keeps each range contiguous, so the pair passes still
+    copy it into their candidate buffer as a vector copy, and their long loops run over a
+    quarter fewer candidates (59 -> 43 per particle at h/dx = 1.5, 100 -> 75 at h/dx = 2, on a
+    lattice). Each end is scanned inwards to its first candidate in reach (a branch-free scan of
+    the whole range took 1.5x as long).
+
+    Pass 1 calls it for each cell before its copy and keeps the result in ParticleSet.trims for
+    passes 2 and 3, which read the same positions. What did not pay (benchmarks/README.md):
+    cutting in each pass; a parallel loop of its own after the sort (every new parallel loop
+    costs about 1 s of a cold start); scanning inside pass 1's copy loop (the copy stopped
+    vectorising); and removing every out-of-reach candidate with a compacting copy (39 % fewer
+    candidates, but a scalar copy: the step was 12 % slower). A range longer than TRIM_MAX is
+    left whole.
+    """
+    ranges = stencil_ranges(cell_start, c, ncx, ncy, px_on, py_on)
+    xlo, xhi, ylo, yhi = particle_box(x, y, cell_start[c], cell_start[c + 1])
+    for s in range(N_RANGES):
+        a0 = ranges[2 * s]
+        b0 = ranges[2 * s + 1]
+        a = a0
+        b = b0
+        if b0 - a0 <= TRIM_MAX:
+            shx, shy = range_image_shift(c, s, ncx, ncy, period_x, period_y)
+            while a < b:
+                xj = x[a] + shx
+                yj = y[a] + shy
+                ex = max(max(xlo - xj, xj - xhi), 0.0)
+                ey = max(max(ylo - yj, yj - yhi), 0.0)
+                if ex * ex + ey * ey < reach2:
+                    break
+                a += 1
+            while b > a:
+                xj = x[b - 1] + shx
+                yj = y[b - 1] + shy
+                ex = max(max(xlo - xj, xj - xhi), 0.0)
+                ey = max(max(ylo - yj, yj - yhi), 0.0)
+                if ex * ex + ey * ey < reach2:
+                    break
+                b -= 1
+        out[2 * s] = a - a0
+        out[2 * s + 1] = b0 - b
 
 
 @njit(cache=True)

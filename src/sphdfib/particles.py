@@ -11,8 +11,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .neighbours import (CANDIDATE_FIELDS, STENCIL_REACH, CellGrid, build_neighbour_order, gather_f8, gather_i8,
-                         occupied_cells)
+from .neighbours import (CANDIDATE_FIELDS, N_RANGES, STENCIL_REACH, CellGrid, build_neighbour_order, gather_f8,
+                         gather_i8, occupied_cells)
 
 FLUID = 0
 WALL = 1
@@ -56,6 +56,9 @@ class ParticleSet:
         self._cursor = np.zeros(0, dtype=np.int64)
         self.occupied = np.zeros(0, dtype=INT)
         self.n_occupied = 0
+        # per occupied cell, the candidates cut from the ends of its stencil ranges
+        # (neighbours.cell_trims): made by pass 1, read by passes 2 and 3 of the same step
+        self.trims = np.zeros((0, 2 * N_RANGES), dtype=np.uint16)
         # per-thread candidate buffers of the pair passes (CANDIDATE_FIELDS rows per thread),
         # sized in sort_by_cell
         self.candidates = np.zeros((1, CANDIDATE_FIELDS, 0))
@@ -104,6 +107,11 @@ class ParticleSet:
             gather_i8(a, self.order, self._scratch_i)
             setattr(self, name, self._scratch_i)
             self._scratch_i = a
+        # no cuts until pass 1 makes them for the new order (an uncut range is always right)
+        if self.trims.shape[0] != grid.n_cells:
+            self.trims = np.zeros((grid.n_cells, 2 * N_RANGES), dtype=np.uint16)
+        else:
+            self.trims[:] = 0
 
     def state(self) -> dict[str, np.ndarray]:
         """Copies of the state arrays (for checkpoints)."""
@@ -121,4 +129,5 @@ class ParticleSet:
         return sum(getattr(self, k).nbytes for k in STATE_FLOAT + STATE_INT + WORK_FLOAT) + \
             self.cell.nbytes + self.order.nbytes + self._scratch_f.nbytes + self._scratch_i.nbytes + \
             self.cell_start.nbytes + self._cursor.nbytes + self.surface_next.nbytes + self.occupied.nbytes + \
+            self.trims.nbytes + \
             self.candidates.nbytes

@@ -138,7 +138,7 @@ class DeltaSPHScheme:
             t0 = timer.mark("eos", t0)
         renormalisation_pass(
             ps.x, ps.y, ps.u_visc, ps.v_visc, ps.rho, ps.vol, ps.cell_start, ps.occupied, ps.n_occupied,
-            ps.candidates, g.ncx, g.ncy, g.period_x, g.period_y, self.inv_h, self.alpha, self.c_corr, self.renormalise_density,
+            ps.trims, ps.candidates, g.ncx, g.ncy, g.period_x, g.period_y, self.inv_h, self.alpha, self.c_corr, self.renormalise_density,
             self.shift_coef, self.inv_w_dx, ps.kind, ps.surface, ps.surface_next,
             ps.grad_rho_x, ps.grad_rho_y, ps.visc_corr_x, ps.visc_corr_y, ps.shift_x, ps.shift_y,
         )
@@ -147,7 +147,7 @@ class DeltaSPHScheme:
             t0 = timer.mark("pass1", t0)
         momentum_pass(
             ps.x, ps.y, ps.u_visc, ps.v_visc, ps.rho, ps.mass, ps.vol, ps.pterm, ps.grad_rho_x, ps.grad_rho_y,
-            ps.visc_corr_x, ps.visc_corr_y, ps.cell_start, ps.occupied, ps.n_occupied, ps.candidates,
+            ps.visc_corr_x, ps.visc_corr_y, ps.cell_start, ps.occupied, ps.n_occupied, ps.trims, ps.candidates,
             g.ncx, g.ncy, g.period_x,
             g.period_y, self.inv_h, self.alpha, self.delta_h_c0, self.hydro_coef[0],
             self.hydro_coef[1], self.nu, self.accel[0], self.accel[1], ps.kind, not self.adami_walls,
@@ -238,7 +238,7 @@ class DeltaSPHScheme:
             uc, vc = ps.u_visc, ps.v_visc
         else:
             uc, vc = ps.u, ps.v
-        continuity_pass(ps.x, ps.y, uc, vc, ps.mass, ps.cell_start, ps.occupied, ps.n_occupied, ps.candidates,
+        continuity_pass(ps.x, ps.y, uc, vc, ps.mass, ps.cell_start, ps.occupied, ps.n_occupied, ps.trims, ps.candidates,
                         g.ncx, g.ncy,
                         g.period_x, g.period_y, self.inv_h, self.alpha, ps.density_rate, ps.density_rate)
         if timer.enabled:

@@ -29,7 +29,7 @@ from .momentum import morris_laplacian_pair, pressure_pair
 @njit(cache=True, parallel=True, fastmath=True)
 def momentum_pass(
     x, y, u_visc, v_visc, rho, mass, vol, pterm, grad_rho_x, grad_rho_y, visc_corr_x, visc_corr_y,
-    cell_start, occupied, n_occupied, candidates, ncx, ncy, period_x, period_y, inv_h, alpha,
+    cell_start, occupied, n_occupied, trims, candidates, ncx, ncy, period_x, period_y, inv_h, alpha,
     delta_h_c0, hydro_coef_x, hydro_coef_y, nu, accel_x, accel_y, kind, diffuse_with_walls,
     diffusion_rate, ax, ay,
 ):
@@ -42,7 +42,8 @@ def momentum_pass(
     their density from the fluid, so diffusing into them is meaningless, and doing so let the
     hydrostatic tank drift (interior pressure error 1.8 % of rho0 g H at t = 10 with wall pairs,
     0.5 % without). A skipped partner enters the diffusion with zero volume. Runs over the
-    occupied cells with the per-thread ``candidates`` buffer (neighbours.py).
+    occupied cells with the per-thread ``candidates`` buffer (neighbours.py), skipping the
+    candidates that pass 1 cut from the ends of each stencil range (``trims``; zero cuts nothing).
     """
     px_on, py_on, _, _ = periodic_factors(period_x, period_y)
     for k in prange(n_occupied):
@@ -62,7 +63,7 @@ def momentum_pass(
         m = 0
         for s in range(N_RANGES):
             shx, shy = range_image_shift(c, s, ncx, ncy, period_x, period_y)
-            for j in range(ranges[2 * s], ranges[2 * s + 1]):
+            for j in range(ranges[2 * s] + trims[k, 2 * s], ranges[2 * s + 1] - trims[k, 2 * s + 1]):
                 bx[m] = x[j] + shx
                 by[m] = y[j] + shy
                 bu[m] = u_visc[j]
@@ -108,13 +109,14 @@ def momentum_pass(
 
 
 @njit(cache=True, parallel=True, fastmath=True)
-def continuity_pass(x, y, u, v, mass, cell_start, occupied, n_occupied, candidates, ncx, ncy, period_x, period_y,
+def continuity_pass(x, y, u, v, mass, cell_start, occupied, n_occupied, trims, candidates, ncx, ncy, period_x, period_y,
                     inv_h, alpha, diffusion_rate, density_rate):
     """Pass 3: Drho_i/Dt = sum_j m_j (u_i - u_j) . grad_i W_ij + D_i (gather form).
 
     ``diffusion_rate`` (D_i from pass 2) may be the same array as ``density_rate``: each i reads
     and writes only its own entry. Runs over the occupied cells with the per-thread
-    ``candidates`` buffer (neighbours.py).
+    ``candidates`` buffer (neighbours.py), skipping the candidates that pass 1 cut from the ends of
+    each stencil range (``trims``; zero cuts nothing).
     """
     px_on, py_on, _, _ = periodic_factors(period_x, period_y)
     for k in prange(n_occupied):
@@ -129,7 +131,7 @@ def continuity_pass(x, y, u, v, mass, cell_start, occupied, n_occupied, candidat
         m = 0
         for s in range(N_RANGES):
             shx, shy = range_image_shift(c, s, ncx, ncy, period_x, period_y)
-            for j in range(ranges[2 * s], ranges[2 * s + 1]):
+            for j in range(ranges[2 * s] + trims[k, 2 * s], ranges[2 * s + 1] - trims[k, 2 * s + 1]):
                 bx[m] = x[j] + shx
                 by[m] = y[j] + shy
                 bu[m] = u[j]

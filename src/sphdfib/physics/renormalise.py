@@ -34,7 +34,7 @@ import numpy as np
 from numba import get_thread_id, njit, prange
 
 from ..kernels import wendland_c2, wendland_c2_f
-from ..neighbours import N_RANGES, periodic_factors, range_image_shift, stencil_ranges
+from ..neighbours import N_RANGES, REACH_MARGIN, cell_trims, periodic_factors, range_image_shift, stencil_ranges
 
 DET_MIN = 1.0e-2  # full support gives det M = 1; a particle with a quarter of its support ~ 0.06
 LAMBDA_SURFACE = 0.75  # smallest eigenvalue of M below which a fluid particle is on the free surface
@@ -53,7 +53,7 @@ def invert_renormalisation(mxx, mxy, myy):
 
 @njit(cache=True, parallel=True, fastmath=True)
 def renormalisation_pass(
-    x, y, u_visc, v_visc, rho, vol, cell_start, occupied, n_occupied, candidates,
+    x, y, u_visc, v_visc, rho, vol, cell_start, occupied, n_occupied, trims, candidates,
     ncx, ncy, period_x, period_y,
     inv_h, alpha, c_corr, renormalise_density, shift_coef, inv_w_dx, kind, surface, surface_next,
     grad_rho_x, grad_rho_y, visc_corr_x, visc_corr_y, shift_x, shift_y,
@@ -66,10 +66,13 @@ def renormalisation_pass(
     ``inv_w_dx`` = 1/W(dx)). ``surface`` holds the free-surface flags of the previous step (read),
     ``surface_next`` receives this step's (written): two buffers, so no thread reads what another
     writes. Runs over the ``n_occupied`` cells in ``occupied``, with the per-thread candidate
-    buffer ``candidates`` (neighbours.py).
+    buffer ``candidates`` (neighbours.py). Writes ``trims[k]``, the candidates out of reach at the
+    ends of cell k's stencil ranges (neighbours.cell_trims), before copying the rest: passes 2
+    and 3 of the same step skip them too.
     """
     px_on, py_on, _, _ = periodic_factors(period_x, period_y)
     support = 2.0 / inv_h
+    reach2 = REACH_MARGIN * support * support
     for k in prange(n_occupied):
         c = occupied[k]
         t = get_thread_id()
@@ -81,10 +84,11 @@ def renormalisation_pass(
         bvol = candidates[t, 5]
         bsurf = candidates[t, 6]  # the surface flags of the previous step, as 0.0 / 1.0
         ranges = stencil_ranges(cell_start, c, ncx, ncy, px_on, py_on)
+        cell_trims(x, y, cell_start, c, ncx, ncy, px_on, py_on, period_x, period_y, reach2, trims[k])
         m = 0
         for s in range(N_RANGES):
             shx, shy = range_image_shift(c, s, ncx, ncy, period_x, period_y)
-            for j in range(ranges[2 * s], ranges[2 * s + 1]):
+            for j in range(ranges[2 * s] + trims[k, 2 * s], ranges[2 * s + 1] - trims[k, 2 * s + 1]):
                 bx[m] = x[j] + shx
                 by[m] = y[j] + shy
                 bu[m] = u_visc[j]
