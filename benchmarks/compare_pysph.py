@@ -89,6 +89,8 @@ def main() -> None:
     if shutil.which(args.pysph) is None and not Path(args.pysph).is_file():
         sys.exit(f"error: PySPH executable {args.pysph!r} not found; install it in its own venv "
                  "(see this script's docstring) and pass --pysph PATH")
+    if os.sep in args.pysph:  # PySPH runs in a scratch folder: a relative path must not be read from there
+        args.pysph = str(Path(args.pysph).resolve())
     rows = []
     print(f"# Taylor-Green, h/dx = {args.hdx}, {args.steps} steps, {args.threads} threads, best of {args.repeat}")
     for nx in args.nx:

@@ -220,21 +220,6 @@ TRIM_MAX = 65535
 REACH_MARGIN = 1.0 + 1.0e-9
 
 
-@njit(cache=True)
-def particle_box(x, y, start, end):
-    """(x_lo, x_hi, y_lo, y_hi): the bounding box of particles start..end-1 (one cell's)."""
-    xlo = x[start]
-    xhi = xlo
-    ylo = y[start]
-    yhi = ylo
-    for i in range(start + 1, end):
-        xlo = min(xlo, x[i])
-        xhi = max(xhi, x[i])
-        ylo = min(ylo, y[i])
-        yhi = max(yhi, y[i])
-    return xlo, xhi, ylo, yhi
-
-
 @njit(cache=True, fastmath=True)
 def cell_trims(x, y, cell_start, c, ncx, ncy, px_on, py_on, period_x, period_y, reach2, out):
     """How many candidates to cut from the ends of the stencil ranges of cell ``c``: out[2 s] from
@@ -259,7 +244,17 @@ def cell_trims(x, y, cell_start, c, ncx, ncy, px_on, py_on, period_x, period_y, 
     left whole.
     """
     ranges = stencil_ranges(cell_start, c, ncx, ncy, px_on, py_on)
-    xlo, xhi, ylo, yhi = particle_box(x, y, cell_start[c], cell_start[c + 1])
+    # the cell's particle box (written out here: a function of its own added 0.5 s to a cold start)
+    start = cell_start[c]
+    xlo = x[start]
+    xhi = xlo
+    ylo = y[start]
+    yhi = ylo
+    for i in range(start + 1, cell_start[c + 1]):
+        xlo = min(xlo, x[i])
+        xhi = max(xhi, x[i])
+        ylo = min(ylo, y[i])
+        yhi = max(yhi, y[i])
     for s in range(N_RANGES):
         a0 = ranges[2 * s]
         b0 = ranges[2 * s + 1]
