@@ -220,10 +220,18 @@ TRIM_MAX = 65535
 REACH_MARGIN = 1.0 + 1.0e-9
 
 
+@njit(cache=True, inline="always", fastmath=True)
+def out_of_reach(xj, yj, xlo, xhi, ylo, yhi, reach2):
+    """Whether (xj, yj) lies at least sqrt(reach2) from the box [xlo, xhi] x [ylo, yhi]."""
+    ex = max(max(xlo - xj, xj - xhi), 0.0)
+    ey = max(max(ylo - yj, yj - yhi), 0.0)
+    return ex * ex + ey * ey >= reach2
+
+
 @njit(cache=True, fastmath=True)
-def cell_trims(x, y, cell_start, c, ncx, ncy, px_on, py_on, period_x, period_y, reach2, out):
-    """How many candidates to cut from the ends of the stencil ranges of cell ``c``: out[2 s] from
-    the front and out[2 s + 1] from the back of range s (as stencil_ranges numbers them).
+def cell_trims(x, y, cell_start, c, ranges, ncx, ncy, period_x, period_y, reach2, out):
+    """How many candidates to cut from the ends of the stencil ranges of cell ``c`` (``ranges``,
+    from stencil_ranges): out[2 s] from the front and out[2 s + 1] from the back of range s.
     ``reach2`` is the squared support (2h)^2 times REACH_MARGIN.
 
     A candidate farther than the support 2h from the bounding box of a cell's particles is
@@ -243,7 +251,6 @@ def cell_trims(x, y, cell_start, c, ncx, ncy, px_on, py_on, period_x, period_y, 
     candidates, but a scalar copy: the step was 12 % slower). A range longer than TRIM_MAX is
     left whole.
     """
-    ranges = stencil_ranges(cell_start, c, ncx, ncy, px_on, py_on)
     # the cell's particle box (written out here: a function of its own added 0.5 s to a cold start)
     start = cell_start[c]
     xlo = x[start]
@@ -262,21 +269,9 @@ def cell_trims(x, y, cell_start, c, ncx, ncy, px_on, py_on, period_x, period_y, 
         b = b0
         if b0 - a0 <= TRIM_MAX:
             shx, shy = range_image_shift(c, s, ncx, ncy, period_x, period_y)
-            while a < b:
-                xj = x[a] + shx
-                yj = y[a] + shy
-                ex = max(max(xlo - xj, xj - xhi), 0.0)
-                ey = max(max(ylo - yj, yj - yhi), 0.0)
-                if ex * ex + ey * ey < reach2:
-                    break
+            while a < b and out_of_reach(x[a] + shx, y[a] + shy, xlo, xhi, ylo, yhi, reach2):
                 a += 1
-            while b > a:
-                xj = x[b - 1] + shx
-                yj = y[b - 1] + shy
-                ex = max(max(xlo - xj, xj - xhi), 0.0)
-                ey = max(max(ylo - yj, yj - yhi), 0.0)
-                if ex * ex + ey * ey < reach2:
-                    break
+            while b > a and out_of_reach(x[b - 1] + shx, y[b - 1] + shy, xlo, xhi, ylo, yhi, reach2):
                 b -= 1
         out[2 * s] = a - a0
         out[2 * s + 1] = b0 - b

@@ -84,7 +84,7 @@ def renormalisation_pass(
         bvol = candidates[t, 5]
         bsurf = candidates[t, 6]  # the surface flags of the previous step, as 0.0 / 1.0
         ranges = stencil_ranges(cell_start, c, ncx, ncy, px_on, py_on)
-        cell_trims(x, y, cell_start, c, ncx, ncy, px_on, py_on, period_x, period_y, reach2, trims[k])
+        cell_trims(x, y, cell_start, c, ranges, ncx, ncy, period_x, period_y, reach2, trims[k])
         m = 0
         for s in range(N_RANGES):
             shx, shy = range_image_shift(c, s, ncx, ncy, period_x, period_y)
