@@ -67,6 +67,9 @@ def main() -> None:
                     help="further case overrides (recorded with the result)")
     ap.add_argument("--out", type=Path, default=HERE / "runs")
     ap.add_argument("--data-dir", type=Path, default=ROOT.parent / "shared" / "data")
+    ap.add_argument("--tag", default="",
+                    help="suffix of the runs' folders and result keys (d<D/dx><tag>), so that a variant set by "
+                         "--set is recorded beside the case as it stands instead of replacing it")
     ap.add_argument("--report-only", action="store_true",
                     help="rewrite results.md (and the reference asymmetry in results.json) from the recorded "
                          "results, without running or post-processing anything")
@@ -86,21 +89,23 @@ def main() -> None:
     for res in sorted(args.resolution):
         overrides = [f"numerics.spacing={1.0 / res!r}"] + args.overrides
         case = load_case(CASE, overrides)
-        out = args.out / f"d{res}"
-        run_or_reuse(case, out, label=f"D/dx = {res}")
-        results[f"d{res}"] = evaluate(out, res, args.data_dir, args.overrides)
-        results[f"d{res}"]["reference_asymmetry"] = {k: asymmetry[k] for k in results[f"d{res}"]["stations"]
-                                                     if k in asymmetry}
-        print(json.dumps({k: v for k, v in results[f"d{res}"].items() if k != "stations"}), flush=True)
+        key = f"d{res}{args.tag}"
+        out = args.out / key
+        run_or_reuse(case, out, label=f"D/dx = {res}{args.tag}")
+        results[key] = evaluate(out, res, args.data_dir, args.overrides)
+        results[key]["reference_asymmetry"] = {k: asymmetry[k] for k in results[key]["stations"] if k in asymmetry}
+        print(json.dumps({k: v for k, v in results[key].items() if k != "stations"}), flush=True)
         results_path.write_text(json.dumps(results, indent=2) + "\n")
         (HERE / "results.md").write_text(results_table(results))
-    finest = max((int(k[1:]) for k in results if (args.out / k / "summary.json").exists()), default=None)
-    if finest is not None:
+    # the figures of the finest run of this tag (a variant's figures carry its tag in their names)
+    keys = [k for k in results if k == f"d{results[k]['d_over_dx']}{args.tag}" and (args.out / k / "summary.json").exists()]
+    if keys:
+        finest = max(keys, key=lambda k: results[k]["d_over_dx"])
         (HERE / "figures").mkdir(exist_ok=True)
         for name in FIGURES:
-            src = args.out / f"d{finest}" / "figures" / f"{name}.png"
+            src = args.out / finest / "figures" / f"{name}.png"
             if src.exists():
-                shutil.copy(src, HERE / "figures" / f"d{finest}_{name}.png")
+                shutil.copy(src, HERE / "figures" / f"{finest}_{name}.png")
 
 
 def evaluate(out: Path, res: int, data_dir: Path, overrides: list[str]) -> dict:
@@ -122,7 +127,7 @@ def evaluate(out: Path, res: int, data_dir: Path, overrides: list[str]) -> dict:
     history = force_history(ts["t"], ts["cylinder_Cx"])
     plot_force_history(history, out / "figures" / "force_history.png", res)
     return {
-        "d_over_dx": res, "h_over_dx": case.numerics.h_over_dx, "overrides": overrides,
+        "d_over_dx": res, "h_over_dx": case.numerics.h_over_dx, "c0": case.c0, "dt": case.dt, "overrides": overrides,
         "body_viscous_velocity": case.numerics.body_viscous_velocity, "body_eta": case.numerics.body_eta,
         "particles": prov["particles"], "steps": prov["steps"], "wall_seconds": prov["wall_seconds"],
         "threads": prov.get("threads"), "t_end": case.time.end, "periods_run": case.time.end / PERIOD,
@@ -191,24 +196,27 @@ def plot_force_history(h: dict, path: Path, res: int) -> Path:
 
 def results_table(results: dict) -> str:
     """Markdown tables: one line per resolution, then the stations of each."""
-    lines = ["| D/dx | particles | periods run (fitted) | steps | wall time (s) | stations < 0.1 U_m | "
+    lines = ["| D/dx | c0 / U_m | particles | periods run (fitted) | steps | wall time (s) | stations < 0.1 U_m | "
              "mean / max station RMS | C_d LSQ (2.10 +-10 %) | C_d Fourier | C_i LSQ (1.45 +-5 %) | C_i Fourier | pass |",
-             "|---" * 12 + "|"]
-    for r in sorted(results.values(), key=lambda r: r["d_over_dx"]):
+             "|---" * 13 + "|"]
+    # runs recorded before the c0 column: the case's c0 = 10 x 2 U_m of that time
+    ordered = sorted(results.values(), key=lambda r: (r["d_over_dx"], -r.get("c0", 20.0), r["periods_run"]))
+    for r in ordered:
         m = r["morison"]
 
         def fmt(k):
             return f"{m[k]['value']:.3f} ({100 * m[k]['error']:+.1f} %)"
 
         lines.append(
-            f"| {r['d_over_dx']} | {r['particles']} | {r['periods_run']:g} ({r['periods_fitted']}) | {r['steps']} | "
+            f"| {r['d_over_dx']} | {r.get('c0', 20.0):g} | {r['particles']} | {r['periods_run']:g} ({r['periods_fitted']}) | {r['steps']} | "
             f"{r['wall_seconds']:.0f} | "
             f"{r['stations_below_0.1']}/{r['stations_total']} | {r['station_rms_mean']:.3f} / {r['station_rms_max']:.3f} | "
             f"{fmt('cd_least_squares')} | {fmt('cd_fourier')} | {fmt('ci_least_squares')} | {fmt('ci_fourier')} | "
             f"{'yes' if r['pass'] else 'NO'} |")
-    for r in sorted(results.values(), key=lambda r: r["d_over_dx"]):
+    for r in ordered:
         asym = r.get("reference_asymmetry", {})
-        lines += ["", f"RMS per station / U_m at D/dx = {r['d_over_dx']}, and the RMS difference of the data "
+        lines += ["", f"RMS per station / U_m at D/dx = {r['d_over_dx']}, c0 = {r.get('c0', 20.0):g} U_m, "
+                  f"{r['periods_run']:g} periods, and the RMS difference of the data "
                   "from their own mirror image about y = 0 (the flow is symmetric; "
                   "`sphdfib.post.dutsch.reference_asymmetry`):", "",
                   "| station | RMS, SPH vs data | data vs mirrored data |", "|---|---|---|"]
