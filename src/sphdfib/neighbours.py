@@ -18,13 +18,20 @@ field, and every particle of the cell then runs one long loop over that buffer. 
 holds about 11 candidates, so a loop per row ran 2 vector iterations and a scalar remainder; one
 loop of about 57 candidates per particle made the step 1.3x (h/dx = 1.5) to 1.6x (h/dx = 2)
 faster (benchmarks/README.md). The candidates are shifted to their periodic images as they are
-copied (range_image_shift), because a minimum-image floor per pair kept the long loop from
+copied (stencil_image_shifts), because a minimum-image floor per pair kept the long loop from
 vectorising. Each particle still sums its candidates in the same order, whatever the thread
 count.
 
 Pass 1 cuts from the ends of every cell's stencil ranges the candidates farther than 2h from the
 cell's particle box (they give exactly zero; cell_trims) and keeps the cuts for passes 2 and 3:
-the pair loops then visit about a quarter fewer candidates, and the copy stays a vector copy.
+the pair loops then visit about a quarter fewer candidates, and the copy stays one loop per range.
+
+The copy, not the pair arithmetic, is most of a light pass. In pass 3 (Taylor-Green, 1e5
+particles, h/dx = 1.5, ns per particle) the pass took 59-64, the copy and the stencil ranges
+alone 43-57, and a second run of the pair loop added 15. So the copy loops index with unsigned
+integers (numba wraps negative indices, and the sign test on every load and store kept the loop
+scalar and 1.6x slower) and the periodic shifts are computed once per cell: pass 3 49, pass 2
+125-131 (from 130-139), pass 1 137-151 (from 149-167), bit-identical results.
 
 Where a stencil row wraps round a periodic x edge it is split into its two contiguous pieces;
 the buffered passes shift each piece by its period as they copy it, and the wall pass, which
@@ -191,26 +198,34 @@ def stencil_ranges(cell_start, c, ncx, ncy, periodic_x, periodic_y):
 
 
 @njit(cache=True)
-def range_image_shift(c, s, ncx, ncy, period_x, period_y):
-    """(sx, sy) to add to the positions of range ``s`` of cell ``c``'s stencil (as stencil_ranges
-    numbers them) so that they are the images nearest the cell: a range that comes from across a
-    periodic edge is shifted by the period. Every pair within the support then has
-    x_i - (x_j + sx) equal to its minimum-image separation, so the pair loops over the candidate
-    buffer need no per-pair wrapping (a floor per candidate stopped the long loop vectorising:
-    pass 3 ran at 0.80x instead of 1.23x)."""
+def stencil_image_shifts(c, ncx, ncy, period_x, period_y):
+    """The shifts that put the ranges of cell ``c``'s stencil (as stencil_ranges numbers them) at
+    the images nearest the cell: (sx, sy_0, ..., sy_4), where range s takes sx if it is the
+    second piece of a row that wraps round a periodic x edge (s odd) and sy_{s // 2} of its row,
+    -period_y or +period_y for a row across a periodic y edge, else 0. Every pair within the
+    support then has x_i - (x_j + sx) equal to its minimum-image separation, so the pair loops
+    over the candidate buffer need no per-pair wrapping (a floor per candidate stopped the long
+    loop vectorising: pass 3 ran at 0.80x instead of 1.23x). Computed once per cell: with one
+    call per range (its own division c // ncx each time) the shifts took 8 ns per particle of
+    each pass at 1e5 particles."""
     iy = c // ncx
     ix = c - iy * ncx
     sx = 0.0
-    if s % 2 == 1 and period_x > 0.0:  # the second piece of a row that wraps round x
+    if period_x > 0.0:
         sx = -period_x if ix - STENCIL_REACH < 0 else period_x
-    sy = 0.0
-    if period_y > 0.0:
-        r = iy + s // 2 - STENCIL_REACH
-        if r < 0:
-            sy = -period_y
-        elif r >= ncy:
-            sy = period_y
-    return sx, sy
+    r = iy - STENCIL_REACH
+    # branch-free: a row below the grid (r < 0) is shifted down, one above it (r >= ncy) up
+    return (sx, period_y * ((r >= ncy) - (r < 0)), period_y * ((r + 1 >= ncy) - (r + 1 < 0)),
+            period_y * ((r + 2 >= ncy) - (r + 2 < 0)), period_y * ((r + 3 >= ncy) - (r + 3 < 0)),
+            period_y * ((r + 4 >= ncy) - (r + 4 < 0)))
+
+
+@njit(cache=True)
+def range_image_shift(c, s, ncx, ncy, period_x, period_y):
+    """(sx, sy) to add to the positions of range ``s`` of cell ``c``'s stencil: the shift of
+    stencil_image_shifts for that one range (for tests and diagnostics)."""
+    shifts = stencil_image_shifts(c, ncx, ncy, period_x, period_y)
+    return (shifts[0] if s % 2 == 1 else 0.0), shifts[1 + s // 2]
 
 
 #: the longest stencil range whose cut fits the uint16 trims (a longer one is not cut)
@@ -262,13 +277,15 @@ def cell_trims(x, y, cell_start, c, ranges, ncx, ncy, period_x, period_y, reach2
         xhi = max(xhi, x[i])
         ylo = min(ylo, y[i])
         yhi = max(yhi, y[i])
+    shifts = stencil_image_shifts(c, ncx, ncy, period_x, period_y)
     for s in range(N_RANGES):
         a0 = ranges[2 * s]
         b0 = ranges[2 * s + 1]
         a = a0
         b = b0
         if b0 - a0 <= TRIM_MAX:
-            shx, shy = range_image_shift(c, s, ncx, ncy, period_x, period_y)
+            shx = shifts[0] if s & 1 else 0.0
+            shy = shifts[1 + (s >> 1)]
             while a < b and out_of_reach(x[a] + shx, y[a] + shy, xlo, xhi, ylo, yhi, reach2):
                 a += 1
             while b > a and out_of_reach(x[b - 1] + shx, y[b - 1] + shy, xlo, xhi, ylo, yhi, reach2):

@@ -20,7 +20,7 @@ import numpy as np
 from numba import get_thread_id, njit, prange
 
 from ..kernels import wendland_c2_f
-from ..neighbours import N_RANGES, periodic_factors, range_image_shift, stencil_ranges
+from ..neighbours import N_RANGES, periodic_factors, stencil_image_shifts, stencil_ranges
 from ..particles import WALL
 from .continuity import continuity_pair, density_diffusion_pair
 from .momentum import morris_laplacian_pair, pressure_pair
@@ -60,22 +60,29 @@ def momentum_pass(
         bgx = candidates[t, 8]
         bgy = candidates[t, 9]
         ranges = stencil_ranges(cell_start, c, ncx, ncy, px_on, py_on)
+        shifts = stencil_image_shifts(c, ncx, ncy, period_x, period_y)
         m = 0
         for s in range(N_RANGES):
-            shx, shy = range_image_shift(c, s, ncx, ncy, period_x, period_y)
-            for j in range(ranges[2 * s] + trims[k, 2 * s], ranges[2 * s + 1] - trims[k, 2 * s + 1]):
-                bx[m] = x[j] + shx
-                by[m] = y[j] + shy
-                bu[m] = u_visc[j]
-                bv[m] = v_visc[j]
-                brho[m] = rho[j]
-                bmass[m] = mass[j]
-                bvol[m] = vol[j] if (kind[j] != WALL or diffuse_with_walls) else 0.0
-                bpt[m] = pterm[j]
-                bgx[m] = grad_rho_x[j]
-                bgy[m] = grad_rho_y[j]
-                m += 1
-        for i in range(cell_start[c], cell_start[c + 1]):
+            shx = shifts[0] if s & 1 else 0.0
+            shy = shifts[1 + (s >> 1)]
+            # unsigned indices: numba's wraparound of negative indices kept the copy scalar and 1.6x slower
+            lo = np.uint64(ranges[2 * s] + trims[k, 2 * s])
+            hi = np.uint64(ranges[2 * s + 1] - trims[k, 2 * s + 1])
+            off = np.uint64(m) - lo  # buffer slot of candidate j: off + j (modulo 2^64)
+            for j in range(lo, hi):
+                slot = off + j
+                bx[slot] = x[j] + shx
+                by[slot] = y[j] + shy
+                bu[slot] = u_visc[j]
+                bv[slot] = v_visc[j]
+                brho[slot] = rho[j]
+                bmass[slot] = mass[j]
+                bvol[slot] = vol[j] if (kind[j] != WALL or diffuse_with_walls) else 0.0
+                bpt[slot] = pterm[j]
+                bgx[slot] = grad_rho_x[j]
+                bgy[slot] = grad_rho_y[j]
+            m += np.int64(hi - lo)
+        for i in range(np.uint64(cell_start[c]), np.uint64(cell_start[c + 1])):
             xi = x[i]
             yi = y[i]
             uvi = u_visc[i]
@@ -128,17 +135,24 @@ def continuity_pass(x, y, u, v, mass, cell_start, occupied, n_occupied, trims, c
         bv = candidates[t, 3]
         bmass = candidates[t, 4]
         ranges = stencil_ranges(cell_start, c, ncx, ncy, px_on, py_on)
+        shifts = stencil_image_shifts(c, ncx, ncy, period_x, period_y)
         m = 0
         for s in range(N_RANGES):
-            shx, shy = range_image_shift(c, s, ncx, ncy, period_x, period_y)
-            for j in range(ranges[2 * s] + trims[k, 2 * s], ranges[2 * s + 1] - trims[k, 2 * s + 1]):
-                bx[m] = x[j] + shx
-                by[m] = y[j] + shy
-                bu[m] = u[j]
-                bv[m] = v[j]
-                bmass[m] = mass[j]
-                m += 1
-        for i in range(cell_start[c], cell_start[c + 1]):
+            shx = shifts[0] if s & 1 else 0.0
+            shy = shifts[1 + (s >> 1)]
+            # unsigned indices: numba's wraparound of negative indices kept the copy scalar and 1.6x slower
+            lo = np.uint64(ranges[2 * s] + trims[k, 2 * s])
+            hi = np.uint64(ranges[2 * s + 1] - trims[k, 2 * s + 1])
+            off = np.uint64(m) - lo  # buffer slot of candidate j: off + j (modulo 2^64)
+            for j in range(lo, hi):
+                slot = off + j
+                bx[slot] = x[j] + shx
+                by[slot] = y[j] + shy
+                bu[slot] = u[j]
+                bv[slot] = v[j]
+                bmass[slot] = mass[j]
+            m += np.int64(hi - lo)
+        for i in range(np.uint64(cell_start[c]), np.uint64(cell_start[c + 1])):
             xi = x[i]
             yi = y[i]
             ui = u[i]
