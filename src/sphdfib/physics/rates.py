@@ -82,7 +82,7 @@ def momentum_pass(
                 bgx[slot] = grad_rho_x[j]
                 bgy[slot] = grad_rho_y[j]
             m += np.int64(hi - lo)
-        for i in range(np.uint64(cell_start[c]), np.uint64(cell_start[c + 1])):
+        for i in range(cell_start[c], cell_start[c + 1]):
             xi = x[i]
             yi = y[i]
             uvi = u_visc[i]
@@ -152,7 +152,7 @@ def continuity_pass(x, y, u, v, mass, cell_start, occupied, n_occupied, trims, c
                 bv[slot] = v[j]
                 bmass[slot] = mass[j]
             m += np.int64(hi - lo)
-        for i in range(np.uint64(cell_start[c]), np.uint64(cell_start[c + 1])):
+        for i in range(cell_start[c], cell_start[c + 1]):
             xi = x[i]
             yi = y[i]
             ui = u[i]

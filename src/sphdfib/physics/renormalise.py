@@ -104,7 +104,7 @@ def renormalisation_pass(
                 bvol[slot] = vol[j]
                 bsurf[slot] = surface[j]
             m += np.int64(hi - lo)
-        for i in range(np.uint64(cell_start[c]), np.uint64(cell_start[c + 1])):
+        for i in range(cell_start[c], cell_start[c + 1]):
             xi = x[i]
             yi = y[i]
             ui = u_visc[i]
