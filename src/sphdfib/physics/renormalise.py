@@ -90,7 +90,7 @@ def renormalisation_pass(
         for s in range(N_RANGES):
             shx = shifts[0] if s & 1 else 0.0
             shy = shifts[1 + (s >> 1)]
-            # unsigned indices: numba's wraparound of negative indices kept the copy scalar and 1.6x slower
+            # unsigned indices: numba's wraparound of negative indices made the copy the slowest part of the pass
             lo = np.uint64(ranges[2 * s] + trims[k, 2 * s])
             hi = np.uint64(ranges[2 * s + 1] - trims[k, 2 * s + 1])
             off = np.uint64(m) - lo  # buffer slot of candidate j: off + j (modulo 2^64)
