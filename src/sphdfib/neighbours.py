@@ -145,7 +145,7 @@ def gather_i8(src, order, dst):
         dst[k] = src[order[k]]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # inlined into stencil_ranges only: one compilation instead of three
 def stencil_row(cell_start, row, ix, ncx, periodic_x):
     """Index ranges of the stencil cells ix-R..ix+R of cell row ``row`` (R = STENCIL_REACH).
 
@@ -170,12 +170,16 @@ def stencil_row(cell_start, row, ix, ncx, periodic_x):
     return cell_start[base + lo], cell_start[base + hi + 1], 0, 0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def stencil_row_index(iy, k, ncy, periodic_y):
-    """Cell row iy + k of a stencil, wrapped where y is periodic, -1 where it does not exist."""
+    """Cell row iy + k of a stencil (|k| <= STENCIL_REACH < ncy), wrapped where y is periodic, -1
+    where it does not exist. (Wrapped by adding or subtracting ncy: a modulo is an integer
+    division, four per cell and pass.)"""
     r = iy + k
     if periodic_y:
-        return (r + ncy) % ncy
+        if r < 0:
+            return r + ncy
+        return r - ncy if r >= ncy else r
     return r if 0 <= r < ncy else -1
 
 
