@@ -69,6 +69,7 @@ def momentum_pass(
             lo = np.uint64(ranges[2 * s] + trims[k, 2 * s])
             hi = np.uint64(ranges[2 * s + 1] - trims[k, 2 * s + 1])
             off = np.uint64(m) - lo  # buffer slot of candidate j: off + j (modulo 2^64)
+            # two loops of five fields: with all ten in one, LLVM kept the copy scalar
             for j in range(lo, hi):
                 slot = off + j
                 bx[slot] = x[j] + shx
@@ -76,6 +77,8 @@ def momentum_pass(
                 bu[slot] = u_visc[j]
                 bv[slot] = v_visc[j]
                 brho[slot] = rho[j]
+            for j in range(lo, hi):
+                slot = off + j
                 bmass[slot] = mass[j]
                 bvol[slot] = vol[j] if (kind[j] != WALL or diffuse_with_walls) else 0.0
                 bpt[slot] = pterm[j]
