@@ -30,9 +30,10 @@ The copy, not the pair arithmetic, is most of a light pass. In pass 3 (Taylor-Gr
 particles, h/dx = 1.5, ns per particle) the pass took 59-64, the copy and the stencil ranges
 alone 43-57, and a second run of the pair loop added 15. So the copy loops index with unsigned
 integers (numba wraps negative indices, and the sign test on every load and store kept the loop
-scalar) and the periodic shifts are computed once per cell: pass 3 48-56 (from 59-61), pass 2
-125-153 (from 130-139), pass 1 137-159 (from 149-167), with bit-identical results; the 1e5 step
-gained 3-14 % at h/dx = 1.5 and 4-25 % at h/dx = 2 (benchmarks/README.md, 2026-12-18).
+scalar), the periodic shifts are computed once per cell, and pass 2 copies its ten fields in two
+loops (in one, LLVM kept the copy scalar): pass 3 49-50 (from 59-61), pass 2 106-108 (from
+130-139), pass 1 135-140 (from 149-167), with bit-identical results; the 1e5 step gained 12-18 %
+in five of seven runs (benchmarks/README.md, 2026-12-18).
 
 Where a stencil row wraps round a periodic x edge it is split into its two contiguous pieces;
 the buffered passes shift each piece by its period as they copy it, and the wall pass, which
