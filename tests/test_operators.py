@@ -9,7 +9,7 @@ import pytest
 from scipy import integrate
 
 from sphdfib.kernels import kernel_alpha, wendland_c2_f_np, wendland_c2_np
-from sphdfib.neighbours import N_RANGES, CellGrid, build_neighbour_order, range_image_shift, stencil_ranges
+from sphdfib.neighbours import N_RANGES, CellGrid, build_neighbour_order, range_image_shift, stencil_image_shifts, stencil_ranges
 
 
 # ------------------------------------------------------------------ kernel
@@ -125,7 +125,7 @@ def test_stencil_cuts_drop_only_candidates_out_of_reach_and_change_no_rate(latti
             a, b = ranges[2 * s], ranges[2 * s + 1]
             front, back = ps.trims[k, 2 * s], ps.trims[k, 2 * s + 1]
             assert front + back <= b - a
-            shx, shy = range_image_shift(c, s, g.ncx, g.ncy, g.period_x, g.period_y)
+            shx, shy = range_image_shift(stencil_image_shifts(c, g.ncx, g.ncy, g.period_x, g.period_y), s)
             dropped = np.r_[a:a + front, b - back:b]
             r = np.hypot(ps.x[own, None] - ps.x[dropped] - shx, ps.y[own, None] - ps.y[dropped] - shy)
             assert r.size == 0 or r.min() >= support

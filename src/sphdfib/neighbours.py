@@ -226,12 +226,21 @@ def stencil_image_shifts(c, ncx, ncy, period_x, period_y):
             period_y * ((r + 4 >= ncy) - (r + 4 < 0)))
 
 
-@njit(cache=True)
-def range_image_shift(c, s, ncx, ncy, period_x, period_y):
-    """(sx, sy) to add to the positions of range ``s`` of cell ``c``'s stencil: the shift of
-    stencil_image_shifts for that one range (for tests and diagnostics)."""
-    shifts = stencil_image_shifts(c, ncx, ncy, period_x, period_y)
-    return (shifts[0] if s % 2 == 1 else 0.0), shifts[1 + s // 2]
+@njit(cache=True, inline="always")
+def range_image_shift(shifts, s):
+    """(sx, sy) to add to the positions of range ``s``, from its cell's ``stencil_image_shifts``."""
+    return (shifts[0] if s & 1 else 0.0), shifts[1 + (s >> 1)]
+
+
+@njit(cache=True, inline="always")
+def candidate_bounds(ranges, cuts, s, m):
+    """(lo, hi, off) for copying range ``s`` without its cut ends (``cuts`` = the cell's trims)
+    into the candidate buffer after its first ``m`` slots: candidate j goes to slot off + j.
+    Unsigned (modulo 2^64): numba wraps negative indices, and the sign test on every load and
+    store kept the copy loops scalar and made them the slowest part of a pass."""
+    lo = np.uint64(ranges[2 * s] + cuts[2 * s])
+    hi = np.uint64(ranges[2 * s + 1] - cuts[2 * s + 1])
+    return lo, hi, np.uint64(m) - lo
 
 
 #: the longest stencil range whose cut fits the uint16 trims (a longer one is not cut)
@@ -250,9 +259,10 @@ def out_of_reach(xj, yj, xlo, xhi, ylo, yhi, reach2):
 
 
 @njit(cache=True, fastmath=True)
-def cell_trims(x, y, cell_start, c, ranges, ncx, ncy, period_x, period_y, reach2, out):
+def cell_trims(x, y, cell_start, c, ranges, shifts, reach2, out):
     """How many candidates to cut from the ends of the stencil ranges of cell ``c`` (``ranges``,
-    from stencil_ranges): out[2 s] from the front and out[2 s + 1] from the back of range s.
+    from stencil_ranges; ``shifts``, from stencil_image_shifts): out[2 s] from the front and
+    out[2 s + 1] from the back of range s.
     ``reach2`` is the squared support (2h)^2 times REACH_MARGIN.
 
     A candidate farther than the support 2h from the bounding box of a cell's particles is
@@ -283,15 +293,13 @@ def cell_trims(x, y, cell_start, c, ranges, ncx, ncy, period_x, period_y, reach2
         xhi = max(xhi, x[i])
         ylo = min(ylo, y[i])
         yhi = max(yhi, y[i])
-    shifts = stencil_image_shifts(c, ncx, ncy, period_x, period_y)
     for s in range(N_RANGES):
         a0 = ranges[2 * s]
         b0 = ranges[2 * s + 1]
         a = a0
         b = b0
         if b0 - a0 <= TRIM_MAX:
-            shx = shifts[0] if s & 1 else 0.0
-            shy = shifts[1 + (s >> 1)]
+            shx, shy = range_image_shift(shifts, s)
             while a < b and out_of_reach(x[a] + shx, y[a] + shy, xlo, xhi, ylo, yhi, reach2):
                 a += 1
             while b > a and out_of_reach(x[b - 1] + shx, y[b - 1] + shy, xlo, xhi, ylo, yhi, reach2):

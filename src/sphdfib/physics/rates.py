@@ -20,7 +20,7 @@ import numpy as np
 from numba import get_thread_id, njit, prange
 
 from ..kernels import wendland_c2_f
-from ..neighbours import N_RANGES, periodic_factors, stencil_image_shifts, stencil_ranges
+from ..neighbours import N_RANGES, candidate_bounds, periodic_factors, range_image_shift, stencil_image_shifts, stencil_ranges
 from ..particles import WALL
 from .continuity import continuity_pair, density_diffusion_pair
 from .momentum import morris_laplacian_pair, pressure_pair
@@ -63,12 +63,8 @@ def momentum_pass(
         shifts = stencil_image_shifts(c, ncx, ncy, period_x, period_y)
         m = 0
         for s in range(N_RANGES):
-            shx = shifts[0] if s & 1 else 0.0
-            shy = shifts[1 + (s >> 1)]
-            # unsigned indices: numba's wraparound of negative indices made the copy the slowest part of the pass
-            lo = np.uint64(ranges[2 * s] + trims[k, 2 * s])
-            hi = np.uint64(ranges[2 * s + 1] - trims[k, 2 * s + 1])
-            off = np.uint64(m) - lo  # buffer slot of candidate j: off + j (modulo 2^64)
+            shx, shy = range_image_shift(shifts, s)
+            lo, hi, off = candidate_bounds(ranges, trims[k], s, m)
             # two loops of five fields: with all ten in one, LLVM kept the copy scalar
             for j in range(lo, hi):
                 slot = off + j
@@ -141,12 +137,8 @@ def continuity_pass(x, y, u, v, mass, cell_start, occupied, n_occupied, trims, c
         shifts = stencil_image_shifts(c, ncx, ncy, period_x, period_y)
         m = 0
         for s in range(N_RANGES):
-            shx = shifts[0] if s & 1 else 0.0
-            shy = shifts[1 + (s >> 1)]
-            # unsigned indices: numba's wraparound of negative indices made the copy the slowest part of the pass
-            lo = np.uint64(ranges[2 * s] + trims[k, 2 * s])
-            hi = np.uint64(ranges[2 * s + 1] - trims[k, 2 * s + 1])
-            off = np.uint64(m) - lo  # buffer slot of candidate j: off + j (modulo 2^64)
+            shx, shy = range_image_shift(shifts, s)
+            lo, hi, off = candidate_bounds(ranges, trims[k], s, m)
             for j in range(lo, hi):
                 slot = off + j
                 bx[slot] = x[j] + shx

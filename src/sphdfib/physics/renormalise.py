@@ -34,7 +34,8 @@ import numpy as np
 from numba import get_thread_id, njit, prange
 
 from ..kernels import wendland_c2, wendland_c2_f
-from ..neighbours import N_RANGES, REACH_MARGIN, cell_trims, periodic_factors, stencil_image_shifts, stencil_ranges
+from ..neighbours import (N_RANGES, REACH_MARGIN, candidate_bounds, cell_trims, periodic_factors, range_image_shift,
+                          stencil_image_shifts, stencil_ranges)
 
 DET_MIN = 1.0e-2  # full support gives det M = 1; a particle with a quarter of its support ~ 0.06
 LAMBDA_SURFACE = 0.75  # smallest eigenvalue of M below which a fluid particle is on the free surface
@@ -84,16 +85,12 @@ def renormalisation_pass(
         bvol = candidates[t, 5]
         bsurf = candidates[t, 6]  # the surface flags of the previous step, as 0.0 / 1.0
         ranges = stencil_ranges(cell_start, c, ncx, ncy, px_on, py_on)
-        cell_trims(x, y, cell_start, c, ranges, ncx, ncy, period_x, period_y, reach2, trims[k])
         shifts = stencil_image_shifts(c, ncx, ncy, period_x, period_y)
+        cell_trims(x, y, cell_start, c, ranges, shifts, reach2, trims[k])
         m = 0
         for s in range(N_RANGES):
-            shx = shifts[0] if s & 1 else 0.0
-            shy = shifts[1 + (s >> 1)]
-            # unsigned indices: numba's wraparound of negative indices made the copy the slowest part of the pass
-            lo = np.uint64(ranges[2 * s] + trims[k, 2 * s])
-            hi = np.uint64(ranges[2 * s + 1] - trims[k, 2 * s + 1])
-            off = np.uint64(m) - lo  # buffer slot of candidate j: off + j (modulo 2^64)
+            shx, shy = range_image_shift(shifts, s)
+            lo, hi, off = candidate_bounds(ranges, trims[k], s, m)
             for j in range(lo, hi):
                 slot = off + j
                 bx[slot] = x[j] + shx
