@@ -1,8 +1,9 @@
 """Compiling the step's numba kernels on every core at a cold start.
 
 numba compiles a kernel the first time it is called, one after the other in the order the step
-calls them, on one core: 12-16 s for the first step after an install on the 2-core machine of
-benchmarks/README.md, most of it LLVM optimising the three parallel pair passes. The
+calls them, on one core: 9.1 s for the first step of the quick start after an install on
+the 2-core machine of benchmarks/README.md (19.5 s while the step's loops were ``prange``
+loops; shares.py says why they are not). The
 compilations are independent, so ``precompile`` hands them out over the run's threads instead:
 helper processes each compile a share and write it to the numba cache, and the step then loads
 every kernel from it. On Linux the helpers are forked from this process, so they start with

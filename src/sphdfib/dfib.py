@@ -19,15 +19,17 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from .bodies import Body, MotionState
 from .neighbours import minimum_image, wrap_periodic
 from .particles import BODY, FLUID
+from .shares import over_shares, share_kernel
 
 
-@njit(cache=True, parallel=True)
-def rigid_body_kinematics(kind, body, x_ref, y_ref, states, x, y, us, vs, write_positions,
+@share_kernel(fastmath=False)
+def rigid_body_kinematics_particles(
+    lo, hi, share, kind, body, x_ref, y_ref, states, x, y, us, vs, write_positions,
                           period_x, period_y):
     """Solid velocity (and, with ``write_positions``, position) of every body particle.
 
@@ -35,7 +37,7 @@ def rigid_body_kinematics(kind, body, x_ref, y_ref, states, x, y, us, vs, write_
     from the reference coordinates, x = X + R(theta) x_ref, never integrated, and wrapped into
     [0, period) in periodic directions.
     """
-    for i in prange(kind.shape[0]):
+    for i in range(lo, hi):
         if kind[i] != BODY:
             continue
         b = body[i]
@@ -48,6 +50,15 @@ def rigid_body_kinematics(kind, body, x_ref, y_ref, states, x, y, us, vs, write_
         if write_positions:
             x[i] = wrap_periodic(states[b, 0] + rx, period_x)
             y[i] = wrap_periodic(states[b, 1] + ry, period_y)
+
+
+def rigid_body_kinematics(kind, body, x_ref, y_ref, states, x, y, us, vs, write_positions,
+                          period_x, period_y):
+    """:func:`rigid_body_kinematics_particles` on the run's threads,
+    one share of the particles each (shares.over_shares)."""
+    over_shares(
+        rigid_body_kinematics_particles, kind.shape[0], kind, body, x_ref, y_ref, states, x, y, us, vs,
+        write_positions, period_x, period_y)
 
 
 @njit(cache=True)
@@ -136,7 +147,8 @@ class BodyLoad:
     v: float = 0.0
 
 
-def body_load(body: Body, virtual: np.ndarray, before: MotionState, after: MotionState, dt: float) -> BodyLoad:
+def body_load(
+    body: Body, virtual: np.ndarray, before: MotionState, after: MotionState, dt: float) -> BodyLoad:
     """F_dyn = F_virtual + M_int (U^{n+1} - U^n)/dt and the coefficients C = F / (0.5 rho0 U^2 L)."""
     ax = (after.u - before.u) / dt
     ay = (after.v - before.v) / dt

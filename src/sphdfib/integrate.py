@@ -12,14 +12,15 @@ from __future__ import annotations
 
 import math
 
-from numba import njit, prange
+from numba import njit
 
 from .neighbours import wrap_periodic
 from .particles import FLUID, WALL
+from .shares import over_shares, share_kernel
 
 
-@njit(cache=True, parallel=True, fastmath=True)
-def predict_and_force(u, v, ax, ay, eta, us, vs, fvx, fvy, dt, x, y, kind, drift):
+@share_kernel(fastmath=True)
+def predict_and_force_particles(lo, hi, share, u, v, ax, ay, eta, us, vs, fvx, fvy, dt, x, y, kind, drift):
     """Predictor and direct-forcing corrector of the velocity, for every particle.
 
     predictor   u* = u^n + dt a
@@ -33,7 +34,7 @@ def predict_and_force(u, v, ax, ay, eta, us, vs, fvx, fvy, dt, x, y, kind, drift
     update_density_and_drift moves them the rest of the way. Walls never move.
     """
     inv_dt = 1.0 / dt
-    for i in prange(u.shape[0]):
+    for i in range(lo, hi):
         ustar = u[i] + dt * ax[i]
         vstar = v[i] + dt * ay[i]
         e = eta[i]
@@ -48,9 +49,17 @@ def predict_and_force(u, v, ax, ay, eta, us, vs, fvx, fvy, dt, x, y, kind, drift
             y[i] += drift * v[i]
 
 
-@njit(cache=True, parallel=True, fastmath=True)
-def update_density_and_drift(x, y, u, v, rho, density_rate, kind, shift_x, shift_y, grad_rho_x,
-                             grad_rho_y, max_shift, dt, dt_drift, period_x, period_y, wall_density_floor):
+def predict_and_force(u, v, ax, ay, eta, us, vs, fvx, fvy, dt, x, y, kind, drift):
+    """:func:`predict_and_force_particles` on the run's threads,
+    one share of the particles each (shares.over_shares)."""
+    over_shares(
+        predict_and_force_particles, u.shape[0], u, v, ax, ay, eta, us, vs, fvx, fvy, dt, x, y, kind, drift)
+
+
+@share_kernel(fastmath=True)
+def update_density_and_drift_particles(lo, hi, share, x, y, u, v, rho, density_rate, kind, shift_x, shift_y,
+                                       grad_rho_x, grad_rho_y, max_shift, dt, dt_drift, period_x, period_y,
+                                       wall_density_floor):
     """rho^{n+1} = rho^n + dt Drho/Dt and x^{n+1} = x^n + dt u^{n+1} + dr for fluid particles.
 
     ``dt_drift`` is what is left of the drift dt u^{n+1}: dt, or dt/2 when predict_and_force has
@@ -72,7 +81,7 @@ def update_density_and_drift(x, y, u, v, rho, density_rate, kind, shift_x, shift
     stayed there at y = 1.5-1.7 a, sliding at 0.01-0.03 sqrt(g a) instead of falling, until one
     was drawn half a spacing into the wall (validation/free_surface/README.md).
     """
-    for i in prange(x.shape[0]):
+    for i in range(lo, hi):
         rho[i] += dt * density_rate[i]
         if wall_density_floor and kind[i] == WALL and rho[i] < 1.0:
             rho[i] = 1.0
@@ -86,6 +95,15 @@ def update_density_and_drift(x, y, u, v, rho, density_rate, kind, shift_x, shift
             rho[i] += sx * grad_rho_x[i] + sy * grad_rho_y[i]
             x[i] = wrap_periodic(x[i] + dt_drift * u[i] + sx, period_x)
             y[i] = wrap_periodic(y[i] + dt_drift * v[i] + sy, period_y)
+
+
+def update_density_and_drift(x, y, u, v, rho, density_rate, kind, shift_x, shift_y, grad_rho_x,
+                             grad_rho_y, max_shift, dt, dt_drift, period_x, period_y, wall_density_floor):
+    """:func:`update_density_and_drift_particles` on the run's threads,
+    one share of the particles each (shares.over_shares)."""
+    over_shares(
+        update_density_and_drift_particles, x.shape[0], x, y, u, v, rho, density_rate, kind, shift_x, shift_y,
+        grad_rho_x, grad_rho_y, max_shift, dt, dt_drift, period_x, period_y, wall_density_floor)
 
 
 @njit(cache=True, fastmath=True)

@@ -12,8 +12,8 @@ for a 3 x 3 block of 2h cells but 25 h^2 for a 5 x 5 block of h cells, against t
 12.6 h^2 of the support. Visiting 30 % fewer candidates made the full step 1.3x faster (measured
 in benchmarks/README.md); smaller cells would add ranges faster than they remove candidates.
 
-The pair passes run over the occupied cells, one cell per task: the candidates of the cell's
-stencil (its five ranges) are first copied into a per-thread buffer, one contiguous array per
+The pair passes run over the occupied cells, one share of them per thread (shares.py): the
+candidates of the cell's stencil (its five ranges) are first copied into the share's buffer, one contiguous array per
 field, and every particle of the cell then runs one long loop over that buffer. A stencil row
 holds about 11 candidates, so a loop per row ran 2 vector iterations and a scalar remainder; one
 loop of about 57 candidates per particle made the step 1.3x (h/dx = 1.5) to 1.6x (h/dx = 2)
@@ -46,8 +46,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
-from numba import njit, prange
+from numba import njit
+
+from .shares import over_shares, share_kernel
 
 #: cells per kernel support: the stencil is (2 STENCIL_REACH + 1)^2 cells of side >= 2h/STENCIL_REACH
 STENCIL_REACH = 2
@@ -97,19 +100,25 @@ class CellGrid:
         return self.ncx * self.ncy
 
 
-@njit(cache=True, parallel=True)
-def cell_of(x, y, x0, y0, inv_cx, inv_cy, ncx, ncy, cell):
+@share_kernel(fastmath=False)
+def cell_of_particles(lo, hi, share, x, y, x0, y0, inv_cx, inv_cy, ncx, ncy, cell):
     """Cell index of every particle; particles outside the box are clamped to its edge cells.
 
     Clamping is a contraction, so two particles closer than one cell still land in adjacent
     cells and no pair is lost.
     """
-    for i in prange(x.shape[0]):
+    for i in range(lo, hi):
         ix = int(math.floor((x[i] - x0) * inv_cx))
         iy = int(math.floor((y[i] - y0) * inv_cy))
         ix = min(max(ix, 0), ncx - 1)
         iy = min(max(iy, 0), ncy - 1)
         cell[i] = iy * ncx + ix
+
+
+def cell_of(x, y, x0, y0, inv_cx, inv_cy, ncx, ncy, cell):
+    """:func:`cell_of_particles` on the run's threads,
+    one share of the particles each (shares.over_shares)."""
+    over_shares(cell_of_particles, x.shape[0], x, y, x0, y0, inv_cx, inv_cy, ncx, ncy, cell)
 
 
 @njit(cache=True)
@@ -132,18 +141,39 @@ def counting_sort(cell, n_cells, order, cell_start, cursor):
         cursor[c] += 1
 
 
-@njit(cache=True, parallel=True)
-def gather_f8(src, order, dst):
-    """dst[k] = src[order[k]] for float arrays."""
-    for k in prange(order.shape[0]):
-        dst[k] = src[order[k]]
+@share_kernel()
+def gather_fields_shares(lo, hi, share, fields, scratch, order, n_shares):
+    """Shares lo..hi-1 of the reorder of ``fields`` (a tuple of arrays of one type) into cell
+    order, dst[k] = src[order[k]]: share s reorders the fields s, s + n_shares, ... one after
+    the other, the first into ``scratch[s]`` and each next one into the array the one before it
+    was read from (gather_fields says what holds what afterwards). Shares split the fields, not
+    the particles, so that the whole reorder is one hand-off: split by particle, each field
+    would be one, since no share may write an array another is still reading."""
+    n = order.shape[0]
+    for s in range(lo, hi):
+        dst = scratch[s]
+        for f in range(s, len(fields), n_shares):
+            src = fields[f]
+            for k in range(n):
+                dst[k] = src[order[k]]
+            dst = src
 
 
-@njit(cache=True, parallel=True)
-def gather_i8(src, order, dst):
-    """dst[k] = src[order[k]] for integer arrays."""
-    for k in prange(order.shape[0]):
-        dst[k] = src[order[k]]
+def gather_fields(fields: tuple, scratch: tuple, order) -> tuple[list, list]:
+    """Reorder every array of ``fields`` (one dtype) by ``order``, on the run's threads, one
+    share of the fields each, using the spare arrays ``scratch`` (one per share, at least as many
+    as the threads). Nothing is copied back: returns (the reordered fields, in the order given,
+    and the spare arrays left over), which are the same arrays as before, reassigned."""
+    shares = min(int(numba.get_num_threads()), len(fields), len(scratch))
+    over_shares(gather_fields_shares, shares, fields, scratch, order, shares)
+    out = list(fields)
+    spare = list(scratch)
+    for s in range(shares):
+        dst = scratch[s]
+        for f in range(s, len(fields), shares):
+            out[f], dst = dst, fields[f]
+        spare[s] = dst
+    return out, spare
 
 
 @njit(cache=True, inline="always")  # inlined into stencil_ranges only: one compilation instead of three
@@ -277,7 +307,7 @@ def cell_trims(x, y, cell_start, c, ranges, shifts, reach2, out):
     Pass 1 calls it for each cell before its copy and keeps the result in ParticleSet.trims for
     passes 2 and 3, which read the same positions. What did not pay (benchmarks/README.md):
     cutting in each pass; a parallel loop of its own after the sort (every new parallel loop
-    costs about 1 s of a cold start); scanning inside pass 1's copy loop (the copy stopped
+    cost about 1 s of a cold start while the loops were prange); scanning inside pass 1's copy loop (the copy stopped
     vectorising); and removing every out-of-reach candidate with a compacting copy (39 % fewer
     candidates, but a scalar copy: the step was 12 % slower). A range longer than TRIM_MAX is
     left whole.
@@ -313,7 +343,7 @@ def occupied_cells(cell_start, out):
     """Writes the indices of the non-empty cells, in order, to ``out``; returns their count and
     the most particles any cell holds.
 
-    The pair passes run in parallel over these cells: a free-surface tank leaves the cells above
+    The pair passes share these cells out between the threads: a free-surface tank leaves the cells above
     the water empty, and a parallel loop over all cells would hand one thread mostly empty ones.
     A stencil holds at most (2 STENCIL_REACH + 1)^2 times the largest occupancy candidates: the
     length the candidate buffers need (only the filled part of a buffer is ever touched, so the

@@ -11,8 +11,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .neighbours import (CANDIDATE_FIELDS, N_RANGES, STENCIL_REACH, CellGrid, build_neighbour_order, gather_f8,
-                         gather_i8, occupied_cells)
+from .neighbours import (CANDIDATE_FIELDS, N_RANGES, STENCIL_REACH, CellGrid, build_neighbour_order, gather_fields,
+                         occupied_cells)
 
 FLUID = 0
 WALL = 1
@@ -50,8 +50,9 @@ class ParticleSet:
         self.surface_next = np.zeros(n, dtype=INT)
         self.cell = np.zeros(n, dtype=INT)
         self.order = np.zeros(n, dtype=INT)
-        self._scratch_f = np.empty(n)
-        self._scratch_i = np.empty(n, dtype=INT)
+        # spare arrays for the reorder, one per thread (neighbours.gather_fields), made when needed
+        self._scratch_f: list[np.ndarray] = []
+        self._scratch_i: list[np.ndarray] = []
         self.cell_start = np.zeros(1, dtype=np.int64)
         self._cursor = np.zeros(0, dtype=np.int64)
         self.occupied = np.zeros(0, dtype=INT)
@@ -92,21 +93,21 @@ class ParticleSet:
             self.occupied = np.zeros(grid.n_cells, dtype=INT)
         self.n_occupied, most = occupied_cells(self.cell_start, self.occupied)
         need = (2 * STENCIL_REACH + 1) ** 2 * most
-        threads = numba.config.NUMBA_NUM_THREADS  # the pool: thread ids stay below it
+        threads = numba.config.NUMBA_NUM_THREADS  # the most threads a run may use: share numbers stay below it
         if self.candidates.shape[2] < need or self.candidates.shape[0] != threads:
             # with room to spare, so that a denser step does not reallocate every time
             size = int(need * 1.25) + 16
             self.candidates = np.zeros((threads, CANDIDATE_FIELDS, size))
-        for name in STATE_FLOAT:
-            a = getattr(self, name)
-            gather_f8(a, self.order, self._scratch_f)
-            setattr(self, name, self._scratch_f)
-            self._scratch_f = a
-        for name in STATE_INT + ("cell",):
-            a = getattr(self, name)
-            gather_i8(a, self.order, self._scratch_i)
-            setattr(self, name, self._scratch_i)
-            self._scratch_i = a
+        spares = min(int(numba.get_num_threads()), len(STATE_INT) + 1)  # one per share of the reorder
+        if len(self._scratch_f) < spares:
+            self._scratch_f += [np.empty(self.n) for _ in range(spares - len(self._scratch_f))]
+            self._scratch_i += [np.empty(self.n, dtype=INT) for _ in range(spares - len(self._scratch_i))]
+        for names, spare in ((STATE_FLOAT, "_scratch_f"), (STATE_INT + ("cell",), "_scratch_i")):
+            arrays, left = gather_fields(tuple(getattr(self, name) for name in names), tuple(getattr(self, spare)),
+                                         self.order)
+            for name, a in zip(names, arrays):
+                setattr(self, name, a)
+            setattr(self, spare, left)
         # no cuts until pass 1 makes them for the new order (an uncut range is always right)
         if self.trims.shape[0] != grid.n_cells:
             self.trims = np.zeros((grid.n_cells, 2 * N_RANGES), dtype=np.uint16)
@@ -127,7 +128,7 @@ class ParticleSet:
 
     def nbytes(self) -> int:
         return sum(getattr(self, k).nbytes for k in STATE_FLOAT + STATE_INT + WORK_FLOAT) + \
-            self.cell.nbytes + self.order.nbytes + self._scratch_f.nbytes + self._scratch_i.nbytes + \
+            self.cell.nbytes + self.order.nbytes + sum(a.nbytes for a in self._scratch_f + self._scratch_i) + \
             self.cell_start.nbytes + self._cursor.nbytes + self.surface_next.nbytes + self.occupied.nbytes + \
             self.trims.nbytes + \
             self.candidates.nbytes

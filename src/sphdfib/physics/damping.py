@@ -11,15 +11,14 @@ over the zone rather than reflected at its edge; R_max of about 10 absorbs a wav
 
 from __future__ import annotations
 
-from numba import njit, prange
-
 from ..particles import FLUID
+from ..shares import over_shares, share_kernel
 
 
-@njit(cache=True, parallel=True)
-def damp_velocity(x, u, v, kind, left, right_start, right, strength, dt):
+@share_kernel(fastmath=False)
+def damp_velocity_particles(lo, hi, share, x, u, v, kind, left, right_start, right, strength, dt):
     """Apply the zones [0, left] and [right_start, right_start + right] (lengths 0: no zone)."""
-    for i in prange(x.shape[0]):
+    for i in range(lo, hi):
         if kind[i] != FLUID:
             continue
         d = 0.0
@@ -32,3 +31,9 @@ def damp_velocity(x, u, v, kind, left, right_start, right, strength, dt):
             factor = max(0.0, 1.0 - dt * strength * d * d)
             u[i] *= factor
             v[i] *= factor
+
+
+def damp_velocity(x, u, v, kind, left, right_start, right, strength, dt):
+    """:func:`damp_velocity_particles` on the run's threads,
+    one share of the particles each (shares.over_shares)."""
+    over_shares(damp_velocity_particles, x.shape[0], x, u, v, kind, left, right_start, right, strength, dt)

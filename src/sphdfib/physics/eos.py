@@ -2,18 +2,24 @@
 
 from __future__ import annotations
 
-from numba import njit, prange
+from ..shares import over_shares, share_kernel
 
 
-@njit(cache=True, parallel=True, fastmath=True)
-def equation_of_state(rho, mass, c0, p_background, pterm, vol):
+@share_kernel(fastmath=True)
+def equation_of_state_particles(lo, hi, share, rho, mass, c0, p_background, pterm, vol):
     """The per-particle factors p/rho^2 and V = m/rho used by the pair passes.
 
     Linear (Tait with gamma = 1) EOS of weakly compressible SPH, method.md section 1.
     """
     c2 = c0 * c0
-    for i in prange(rho.shape[0]):
+    for i in range(lo, hi):
         r = rho[i]
         pi = c2 * (r - 1.0) + p_background
         pterm[i] = pi / (r * r)
         vol[i] = mass[i] / r
+
+
+def equation_of_state(rho, mass, c0, p_background, pterm, vol):
+    """:func:`equation_of_state_particles` on the run's threads,
+    one share of the particles each (shares.over_shares)."""
+    over_shares(equation_of_state_particles, rho.shape[0], rho, mass, c0, p_background, pterm, vol)

@@ -17,17 +17,19 @@ pass. The forcing of walls and bodies is applied in between (the corrector).
 from __future__ import annotations
 
 import numpy as np
-from numba import get_thread_id, njit, prange
 
 from ..kernels import wendland_c2_f
-from ..neighbours import N_RANGES, candidate_bounds, periodic_factors, range_image_shift, stencil_image_shifts, stencil_ranges
+from ..neighbours import (N_RANGES, candidate_bounds, periodic_factors, range_image_shift, stencil_image_shifts,
+                          stencil_ranges)
 from ..particles import WALL
+from ..shares import over_shares, share_kernel
 from .continuity import continuity_pair, density_diffusion_pair
 from .momentum import morris_laplacian_pair, pressure_pair
 
 
-@njit(cache=True, parallel=True, fastmath=True)
-def momentum_pass(
+@share_kernel(fastmath=True)
+def momentum_cells(
+    lo, hi, share,
     x, y, u_visc, v_visc, rho, mass, vol, pterm, grad_rho_x, grad_rho_y, visc_corr_x, visc_corr_y,
     cell_start, occupied, n_occupied, trims, candidates, ncx, ncy, period_x, period_y, inv_h, alpha,
     delta_h_c0, hydro_coef_x, hydro_coef_y, nu, accel_x, accel_y, kind, diffuse_with_walls,
@@ -42,23 +44,23 @@ def momentum_pass(
     their density from the fluid, so diffusing into them is meaningless, and doing so let the
     hydrostatic tank drift (interior pressure error 1.8 % of rho0 g H at t = 10 with wall pairs,
     0.5 % without). A skipped partner enters the diffusion with zero volume. Runs over the
-    occupied cells with the per-thread ``candidates`` buffer (neighbours.py), skipping the
+    occupied cells lo..hi-1 (one share, shares.over_shares) with row ``share`` of the
+    ``candidates`` buffer (neighbours.py), skipping the
     candidates that pass 1 cut from the ends of each stencil range (``trims``; zero cuts nothing).
     """
     px_on, py_on, _, _ = periodic_factors(period_x, period_y)
-    for k in prange(n_occupied):
+    for k in range(lo, hi):
         c = occupied[k]
-        t = get_thread_id()
-        bx = candidates[t, 0]
-        by = candidates[t, 1]
-        bu = candidates[t, 2]
-        bv = candidates[t, 3]
-        brho = candidates[t, 4]
-        bmass = candidates[t, 5]
-        bvol = candidates[t, 6]  # the diffusion's V_j: zero for a skipped wall partner
-        bpt = candidates[t, 7]
-        bgx = candidates[t, 8]
-        bgy = candidates[t, 9]
+        bx = candidates[share, 0]
+        by = candidates[share, 1]
+        bu = candidates[share, 2]
+        bv = candidates[share, 3]
+        brho = candidates[share, 4]
+        bmass = candidates[share, 5]
+        bvol = candidates[share, 6]  # the diffusion's V_j: zero for a skipped wall partner
+        bpt = candidates[share, 7]
+        bgx = candidates[share, 8]
+        bgy = candidates[share, 9]
         ranges = stencil_ranges(cell_start, c, ncx, ncy, px_on, py_on)
         shifts = stencil_image_shifts(c, ncx, ncy, period_x, period_y)
         m = 0
@@ -114,25 +116,38 @@ def momentum_pass(
             ay[i] = apy + nu * (ly + visc_corr_y[i]) + accel_y
 
 
-@njit(cache=True, parallel=True, fastmath=True)
-def continuity_pass(x, y, u, v, mass, cell_start, occupied, n_occupied, trims, candidates, ncx, ncy, period_x, period_y,
-                    inv_h, alpha, diffusion_rate, density_rate):
+def momentum_pass(
+    x, y, u_visc, v_visc, rho, mass, vol, pterm, grad_rho_x, grad_rho_y, visc_corr_x, visc_corr_y, cell_start,
+    occupied, n_occupied, trims, candidates, ncx, ncy, period_x, period_y, inv_h, alpha, delta_h_c0,
+    hydro_coef_x, hydro_coef_y, nu, accel_x, accel_y, kind, diffuse_with_walls, diffusion_rate, ax, ay,
+):
+    """Pass 2: :func:`momentum_cells` on the run's threads,
+    one share of the occupied cells each (shares.over_shares)."""
+    over_shares(
+        momentum_cells, n_occupied, x, y, u_visc, v_visc, rho, mass, vol, pterm, grad_rho_x, grad_rho_y,
+        visc_corr_x, visc_corr_y, cell_start, occupied, n_occupied, trims, candidates, ncx, ncy, period_x,
+        period_y, inv_h, alpha, delta_h_c0, hydro_coef_x, hydro_coef_y, nu, accel_x, accel_y, kind,
+        diffuse_with_walls, diffusion_rate, ax, ay)
+
+
+@share_kernel(fastmath=True)
+def continuity_cells(lo, hi, share, x, y, u, v, mass, cell_start, occupied, n_occupied, trims, candidates, ncx,
+                     ncy, period_x, period_y, inv_h, alpha, diffusion_rate, density_rate):
     """Pass 3: Drho_i/Dt = sum_j m_j (u_i - u_j) . grad_i W_ij + D_i (gather form).
 
     ``diffusion_rate`` (D_i from pass 2) may be the same array as ``density_rate``: each i reads
-    and writes only its own entry. Runs over the occupied cells with the per-thread
-    ``candidates`` buffer (neighbours.py), skipping the candidates that pass 1 cut from the ends of
+    and writes only its own entry. Runs over the occupied cells lo..hi-1 (one share, shares.over_shares) with
+    row ``share`` of the ``candidates`` buffer (neighbours.py), skipping the candidates that pass 1 cut from the ends of
     each stencil range (``trims``; zero cuts nothing).
     """
     px_on, py_on, _, _ = periodic_factors(period_x, period_y)
-    for k in prange(n_occupied):
+    for k in range(lo, hi):
         c = occupied[k]
-        t = get_thread_id()
-        bx = candidates[t, 0]
-        by = candidates[t, 1]
-        bu = candidates[t, 2]
-        bv = candidates[t, 3]
-        bmass = candidates[t, 4]
+        bx = candidates[share, 0]
+        by = candidates[share, 1]
+        bu = candidates[share, 2]
+        bv = candidates[share, 3]
+        bmass = candidates[share, 4]
         ranges = stencil_ranges(cell_start, c, ncx, ncy, px_on, py_on)
         shifts = stencil_image_shifts(c, ncx, ncy, period_x, period_y)
         m = 0
@@ -159,3 +174,14 @@ def continuity_pass(x, y, u, v, mass, cell_start, occupied, n_occupied, trims, c
                 f = wendland_c2_f(np.sqrt(dx * dx + dy * dy), inv_h, alpha)
                 dcont += continuity_pair(bmass[q], ui - bu[q], vi - bv[q], f, dx, dy)
             density_rate[i] = dcont + diffusion_rate[i]
+
+
+def continuity_pass(
+    x, y, u, v, mass, cell_start, occupied, n_occupied, trims, candidates, ncx, ncy, period_x, period_y,
+    inv_h, alpha, diffusion_rate, density_rate,
+):
+    """Pass 3: :func:`continuity_cells` on the run's threads,
+    one share of the occupied cells each (shares.over_shares)."""
+    over_shares(
+        continuity_cells, n_occupied, x, y, u, v, mass, cell_start, occupied, n_occupied, trims, candidates,
+        ncx, ncy, period_x, period_y, inv_h, alpha, diffusion_rate, density_rate)

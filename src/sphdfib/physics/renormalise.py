@@ -31,11 +31,12 @@ Morris Laplacian exactly when G is renormalised.
 from __future__ import annotations
 
 import numpy as np
-from numba import get_thread_id, njit, prange
+from numba import njit
 
 from ..kernels import wendland_c2, wendland_c2_f
-from ..neighbours import (N_RANGES, REACH_MARGIN, candidate_bounds, cell_trims, periodic_factors, range_image_shift,
-                          stencil_image_shifts, stencil_ranges)
+from ..neighbours import (N_RANGES, REACH_MARGIN, candidate_bounds, cell_trims, periodic_factors,
+                          range_image_shift, stencil_image_shifts, stencil_ranges)
+from ..shares import over_shares, share_kernel
 
 DET_MIN = 1.0e-2  # full support gives det M = 1; a particle with a quarter of its support ~ 0.06
 LAMBDA_SURFACE = 0.75  # smallest eigenvalue of M below which a fluid particle is on the free surface
@@ -52,8 +53,9 @@ def invert_renormalisation(mxx, mxy, myy):
     return myy * inv, -mxy * inv, mxx * inv
 
 
-@njit(cache=True, parallel=True, fastmath=True)
-def renormalisation_pass(
+@share_kernel(fastmath=True)
+def renormalisation_cells(
+    lo, hi, share,
     x, y, u_visc, v_visc, rho, vol, cell_start, occupied, n_occupied, trims, candidates,
     ncx, ncy, period_x, period_y,
     inv_h, alpha, c_corr, renormalise_density, shift_coef, inv_w_dx, kind, surface, surface_next,
@@ -66,24 +68,24 @@ def renormalisation_pass(
     shifting displacement of fluid particles (``shift_coef`` = C_shift Ma (2h)^2; 0 disables it;
     ``inv_w_dx`` = 1/W(dx)). ``surface`` holds the free-surface flags of the previous step (read),
     ``surface_next`` receives this step's (written): two buffers, so no thread reads what another
-    writes. Runs over the ``n_occupied`` cells in ``occupied``, with the per-thread candidate
-    buffer ``candidates`` (neighbours.py). Writes ``trims[k]``, the candidates out of reach at the
-    ends of cell k's stencil ranges (neighbours.cell_trims), before copying the rest: passes 2
+    writes. Runs over the ``n_occupied`` cells in ``occupied``, the share lo..hi-1 of them
+    (shares.over_shares), with row ``share`` of the candidate buffer ``candidates``
+    (neighbours.py). Writes ``trims[k]``, the candidates out of reach at the ends of cell k's
+    stencil ranges (neighbours.cell_trims), before copying the rest: passes 2
     and 3 of the same step skip them too.
     """
     px_on, py_on, _, _ = periodic_factors(period_x, period_y)
     support = 2.0 / inv_h
     reach2 = REACH_MARGIN * support * support
-    for k in prange(n_occupied):
+    for k in range(lo, hi):
         c = occupied[k]
-        t = get_thread_id()
-        bx = candidates[t, 0]
-        by = candidates[t, 1]
-        bu = candidates[t, 2]
-        bv = candidates[t, 3]
-        brho = candidates[t, 4]
-        bvol = candidates[t, 5]
-        bsurf = candidates[t, 6]  # the surface flags of the previous step, as 0.0 / 1.0
+        bx = candidates[share, 0]
+        by = candidates[share, 1]
+        bu = candidates[share, 2]
+        bv = candidates[share, 3]
+        brho = candidates[share, 4]
+        bvol = candidates[share, 5]
+        bsurf = candidates[share, 6]  # the surface flags of the previous step, as 0.0 / 1.0
         ranges = stencil_ranges(cell_start, c, ncx, ncy, px_on, py_on)
         shifts = stencil_image_shifts(c, ncx, ncy, period_x, period_y)
         cell_trims(x, y, cell_start, c, ranges, shifts, reach2, trims[k])
@@ -180,3 +182,17 @@ def renormalisation_pass(
                 dsy = 0.0
             shift_x[i] = dsx
             shift_y[i] = dsy
+
+
+def renormalisation_pass(
+    x, y, u_visc, v_visc, rho, vol, cell_start, occupied, n_occupied, trims, candidates, ncx, ncy, period_x,
+    period_y, inv_h, alpha, c_corr, renormalise_density, shift_coef, inv_w_dx, kind, surface, surface_next,
+    grad_rho_x, grad_rho_y, visc_corr_x, visc_corr_y, shift_x, shift_y,
+):
+    """Pass 1: :func:`renormalisation_cells` on the run's threads,
+    one share of the occupied cells each (shares.over_shares)."""
+    over_shares(
+        renormalisation_cells, n_occupied, x, y, u_visc, v_visc, rho, vol, cell_start, occupied, n_occupied,
+        trims, candidates, ncx, ncy, period_x, period_y, inv_h, alpha, c_corr, renormalise_density,
+        shift_coef, inv_w_dx, kind, surface, surface_next, grad_rho_x, grad_rho_y, visc_corr_x, visc_corr_y,
+        shift_x, shift_y)

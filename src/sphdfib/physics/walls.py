@@ -20,11 +20,12 @@ dx = 1/40 (a slip of about half a spacing); with this condition it is within 0.5
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from ..kernels import wendland_c2
 from ..neighbours import N_RANGES, minimum_image, periodic_factors, stencil_ranges
 from ..particles import BODY, FLUID, WALL
+from ..shares import over_shares, share_kernel
 
 
 @njit(cache=True, inline="always")
@@ -55,8 +56,9 @@ def wall_gradient_extension(us, vs, zeta, s2, s3, s4, au1, au2, av1, av2, du_mea
     return us - a_u * zeta, vs - a_v * zeta
 
 
-@njit(cache=True, parallel=True, fastmath=True)
-def wall_boundary_pass(
+@share_kernel(fastmath=True)
+def wall_boundary_particles(
+    lo, hi, share,
     x, y, u, v, rho, kind, us, vs, cell, cell_start, ncx, ncy, period_x, period_y,
     inv_h, alpha, c0, p_background, gx, gy, adami_walls, extrapolate_bodies, body_surface_velocity,
     wall_gradient, normal_ghost, xlo, xhi, ylo, yhi, u_visc, v_visc, u_mirror, v_mirror,
@@ -91,10 +93,9 @@ def wall_boundary_pass(
     to the wall's) mirrored, u~ - 2 ((u~ - u_w).n) n, n the normal of the fluid box at the
     particle (integrate.continuity_velocity says why).
     """
-    n = x.shape[0]
     px_on, py_on, inv_px, inv_py = periodic_factors(period_x, period_y)
     c2 = c0 * c0
-    for i in prange(n):
+    for i in range(lo, hi):
         is_body = kind[i] == BODY
         if not ((kind[i] == WALL and adami_walls) or (is_body and extrapolate_bodies)):
             u_visc[i] = u[i]
@@ -196,3 +197,17 @@ def wall_boundary_pass(
                 v_mirror[i] = surface_v
             if not is_body:
                 rho[i] = 1.0
+
+
+def wall_boundary_pass(
+    x, y, u, v, rho, kind, us, vs, cell, cell_start, ncx, ncy, period_x, period_y, inv_h, alpha, c0,
+    p_background, gx, gy, adami_walls, extrapolate_bodies, body_surface_velocity, wall_gradient, normal_ghost,
+    xlo, xhi, ylo, yhi, u_visc, v_visc, u_mirror, v_mirror, body_gradient, body_nx, body_ny, body_depth,
+):
+    """The wall pass: :func:`wall_boundary_particles` on the run's threads,
+    one share of the particles each (shares.over_shares)."""
+    over_shares(
+        wall_boundary_particles, x.shape[0], x, y, u, v, rho, kind, us, vs, cell, cell_start, ncx, ncy,
+        period_x, period_y, inv_h, alpha, c0, p_background, gx, gy, adami_walls, extrapolate_bodies,
+        body_surface_velocity, wall_gradient, normal_ghost, xlo, xhi, ylo, yhi, u_visc, v_visc, u_mirror,
+        v_mirror, body_gradient, body_nx, body_ny, body_depth)

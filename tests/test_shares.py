@@ -1,0 +1,110 @@
+"""The thread team that runs the step's loops (src/sphdfib/shares.py) and the one-hand-off reorder
+of the particle arrays (neighbours.gather_fields)."""
+
+from __future__ import annotations
+
+import threading
+
+import numba
+import numpy as np
+import pytest
+from numba import njit
+
+from sphdfib.neighbours import gather_fields
+from sphdfib.shares import over_shares, share_bounds
+
+
+@njit(nogil=True)
+def _mark(lo, hi, share, hits, owner):
+    for i in range(lo, hi):
+        hits[i] += 1
+        owner[i] = share
+
+
+@njit(nogil=True)
+def _fail_in_share(lo, hi, share, bad_share):
+    if share == bad_share:
+        raise ValueError("share failed")
+
+
+def test_share_bounds_are_even_and_cover_the_range():
+    assert share_bounds(10, 3) == [0, 3, 6, 10]
+    assert share_bounds(2, 2) == [0, 1, 2]
+    assert share_bounds(0, 2) == [0, 0, 0]
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_every_index_is_visited_once_by_one_share(threads):
+    if threads > numba.config.NUMBA_NUM_THREADS:
+        pytest.skip("needs two numba threads")
+    n = 1001
+    hits = np.zeros(n, dtype=np.int64)
+    owner = np.full(n, -1, dtype=np.int64)
+    before = numba.get_num_threads()
+    numba.set_num_threads(threads)
+    try:
+        over_shares(_mark, n, hits, owner)
+    finally:
+        numba.set_num_threads(before)
+    assert np.all(hits == 1)
+    bounds = share_bounds(n, threads)
+    for s in range(threads):  # contiguous shares, numbered in order
+        assert np.all(owner[bounds[s]:bounds[s + 1]] == s)
+
+
+def test_an_error_in_a_team_share_is_raised_in_the_caller_after_all_shares_finish():
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("needs two numba threads")
+    before = numba.get_num_threads()
+    numba.set_num_threads(2)
+    try:
+        with pytest.raises(ValueError, match="share failed"):
+            over_shares(_fail_in_share, 10, 1)  # share 1 runs on the team
+        with pytest.raises(ValueError, match="share failed"):
+            over_shares(_fail_in_share, 10, 0)  # share 0 runs in the caller
+        hits = np.zeros(10, dtype=np.int64)
+        over_shares(_mark, 10, hits, np.zeros(10, dtype=np.int64))  # the team still works
+        assert np.all(hits == 1)
+    finally:
+        numba.set_num_threads(before)
+
+
+def test_two_calling_threads_get_teams_of_their_own():
+    results = {}
+
+    def run(key):
+        hits = np.zeros(5000, dtype=np.int64)
+        for _ in range(50):
+            over_shares(_mark, hits.size, hits, np.zeros(hits.size, dtype=np.int64))
+        results[key] = hits
+
+    threads = [threading.Thread(target=run, args=(k,)) for k in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert all(np.all(h == 50) for h in results.values())
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_gather_fields_reorders_every_field_and_hands_back_the_spares(threads):
+    if threads > numba.config.NUMBA_NUM_THREADS:
+        pytest.skip("needs two numba threads")
+    rng = np.random.default_rng(3)
+    n = 257
+    order = rng.permutation(n).astype(np.int32)
+    fields = tuple(rng.standard_normal(n) for _ in range(5))
+    expected = [f[order] for f in fields]
+    spares = tuple(np.empty(n) for _ in range(threads))
+    ids = {id(a) for a in fields + spares}
+    before = numba.get_num_threads()
+    numba.set_num_threads(threads)
+    try:
+        out, left = gather_fields(fields, spares, order)
+    finally:
+        numba.set_num_threads(before)
+    for got, want in zip(out, expected):
+        np.testing.assert_array_equal(got, want)
+    # the same arrays, reassigned: nothing allocated, nothing lost, none used twice
+    assert len(left) == threads
+    assert {id(a) for a in list(out) + list(left)} == ids
