@@ -24,7 +24,7 @@ from numba import njit
 from .bodies import Body, MotionState
 from .neighbours import minimum_image, wrap_periodic
 from .particles import BODY, FLUID
-from .shares import over_shares, share_kernel
+from .shares import LIGHT_SHARE, over_shares, share_kernel
 
 
 @share_kernel(fastmath=False)
@@ -58,7 +58,7 @@ def rigid_body_kinematics(kind, body, x_ref, y_ref, states, x, y, us, vs, write_
     one share of the particles each (shares.over_shares)."""
     over_shares(
         rigid_body_kinematics_particles, kind.shape[0], kind, body, x_ref, y_ref, states, x, y, us, vs,
-        write_positions, period_x, period_y)
+        write_positions, period_x, period_y, min_share=LIGHT_SHARE)
 
 
 @njit(cache=True)

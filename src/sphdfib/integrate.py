@@ -16,7 +16,7 @@ from numba import njit
 
 from .neighbours import wrap_periodic
 from .particles import FLUID, WALL
-from .shares import over_shares, share_kernel
+from .shares import LIGHT_SHARE, over_shares, share_kernel
 
 
 @share_kernel(fastmath=True)
@@ -53,7 +53,8 @@ def predict_and_force(u, v, ax, ay, eta, us, vs, fvx, fvy, dt, x, y, kind, drift
     """:func:`predict_and_force_particles` on the run's threads,
     one share of the particles each (shares.over_shares)."""
     over_shares(
-        predict_and_force_particles, u.shape[0], u, v, ax, ay, eta, us, vs, fvx, fvy, dt, x, y, kind, drift)
+        predict_and_force_particles, u.shape[0], u, v, ax, ay, eta, us, vs, fvx, fvy, dt, x, y, kind, drift,
+        min_share=LIGHT_SHARE)
 
 
 @share_kernel(fastmath=True)
@@ -103,7 +104,8 @@ def update_density_and_drift(x, y, u, v, rho, density_rate, kind, shift_x, shift
     one share of the particles each (shares.over_shares)."""
     over_shares(
         update_density_and_drift_particles, x.shape[0], x, y, u, v, rho, density_rate, kind, shift_x, shift_y,
-        grad_rho_x, grad_rho_y, max_shift, dt, dt_drift, period_x, period_y, wall_density_floor)
+        grad_rho_x, grad_rho_y, max_shift, dt, dt_drift, period_x, period_y, wall_density_floor,
+        min_share=LIGHT_SHARE)
 
 
 @njit(cache=True, fastmath=True)

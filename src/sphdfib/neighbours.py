@@ -13,8 +13,9 @@ for a 3 x 3 block of 2h cells but 25 h^2 for a 5 x 5 block of h cells, against t
 in benchmarks/README.md); smaller cells would add ranges faster than they remove candidates.
 
 The pair passes run over the occupied cells, one share of them per thread (shares.py): the
-candidates of the cell's stencil (its five ranges) are first copied into the share's buffer, one contiguous array per
-field, and every particle of the cell then runs one long loop over that buffer. A stencil row
+candidates of the cell's stencil (its five ranges) are first copied into the share's buffer, one
+contiguous array per field, and every particle of the cell then runs one long loop over that
+buffer. A stencil row
 holds about 11 candidates, so a loop per row ran 2 vector iterations and a scalar remainder; one
 loop of about 57 candidates per particle made the step 1.3x (h/dx = 1.5) to 1.6x (h/dx = 2)
 faster (benchmarks/README.md). The candidates are shifted to their periodic images as they are
@@ -50,7 +51,7 @@ import numba
 import numpy as np
 from numba import njit
 
-from .shares import over_shares, share_kernel
+from .shares import LIGHT_SHARE, over_shares, share_kernel
 
 #: cells per kernel support: the stencil is (2 STENCIL_REACH + 1)^2 cells of side >= 2h/STENCIL_REACH
 STENCIL_REACH = 2
@@ -118,7 +119,7 @@ def cell_of_particles(lo, hi, share, x, y, x0, y0, inv_cx, inv_cy, ncx, ncy, cel
 def cell_of(x, y, x0, y0, inv_cx, inv_cy, ncx, ncy, cell):
     """:func:`cell_of_particles` on the run's threads,
     one share of the particles each (shares.over_shares)."""
-    over_shares(cell_of_particles, x.shape[0], x, y, x0, y0, inv_cx, inv_cy, ncx, ncy, cell)
+    over_shares(cell_of_particles, x.shape[0], x, y, x0, y0, inv_cx, inv_cy, ncx, ncy, cell, min_share=LIGHT_SHARE)
 
 
 @njit(cache=True)
@@ -164,7 +165,7 @@ def gather_fields(fields: tuple, scratch: tuple, order) -> tuple[list, list]:
     share of the fields each, using the spare arrays ``scratch`` (one per share, at least as many
     as the threads). Nothing is copied back: returns (the reordered fields, in the order given,
     and the spare arrays left over), which are the same arrays as before, reassigned."""
-    shares = min(int(numba.get_num_threads()), len(fields), len(scratch))
+    shares = min(int(numba.get_num_threads()), len(fields), len(scratch), max(1, order.shape[0] // LIGHT_SHARE))
     over_shares(gather_fields_shares, shares, fields, scratch, order, shares)
     out = list(fields)
     spare = list(scratch)
@@ -307,10 +308,10 @@ def cell_trims(x, y, cell_start, c, ranges, shifts, reach2, out):
     Pass 1 calls it for each cell before its copy and keeps the result in ParticleSet.trims for
     passes 2 and 3, which read the same positions. What did not pay (benchmarks/README.md):
     cutting in each pass; a parallel loop of its own after the sort (every new parallel loop
-    cost about 1 s of a cold start while the loops were prange); scanning inside pass 1's copy loop (the copy stopped
-    vectorising); and removing every out-of-reach candidate with a compacting copy (39 % fewer
-    candidates, but a scalar copy: the step was 12 % slower). A range longer than TRIM_MAX is
-    left whole.
+    cost about 1 s of a cold start while the loops were prange); scanning inside pass 1's copy
+    loop (the copy stopped vectorising); and removing every out-of-reach candidate with a
+    compacting copy (39 % fewer candidates, but a scalar copy: the step was 12 % slower). A range
+    longer than TRIM_MAX is left whole.
     """
     # the cell's particle box (written out here: a function of its own added 0.5 s to a cold start)
     start = cell_start[c]

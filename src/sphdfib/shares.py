@@ -112,13 +112,20 @@ def share_bounds(n: int, shares: int) -> list[int]:
     return [n * s // shares for s in range(shares + 1)]
 
 
-def over_shares(kernel, n: int, *args) -> None:
+#: the fewest particles per share of a light loop (the equation of state, the predictor, ...):
+#: below it a hand-off costs more than the share it hands off (at 1e4 particles a light loop
+#: takes 10-30 us on one core, a hand-off 20-25 us)
+LIGHT_SHARE = 16384
+
+
+def over_shares(kernel, n: int, *args, min_share: int = 1) -> None:
     """``kernel(lo, hi, share, *args)`` for the shares [lo, hi) of range(n), one per numba thread
-    of the calling thread, all at once; share 0 runs in the calling thread.
+    of the calling thread, all at once; share 0 runs in the calling thread. No share is smaller
+    than ``min_share`` (one share, in the calling thread, if n is below twice that).
 
     ``kernel`` must be a ``nogil`` numba kernel (``share_kernel``) whose shares write disjoint
     entries. An error in any share is raised here, after every share has finished."""
-    shares = min(int(numba.get_num_threads()), max(1, n))
+    shares = min(int(numba.get_num_threads()), max(1, n // max(1, min_share)))
     if shares <= 1:
         kernel(0, n, 0, *args)
         return
