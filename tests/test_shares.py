@@ -4,14 +4,15 @@ of the particle arrays (neighbours.gather_fields)."""
 from __future__ import annotations
 
 import threading
+import time
 
 import numba
 import numpy as np
 import pytest
 from numba import njit
 
-from sphdfib.neighbours import gather_fields
-from sphdfib.shares import over_shares, share_bounds
+from sphdfib.neighbours import LIGHT_SHARE, MAX_REORDER_SHARES, gather_fields
+from sphdfib.shares import _Member, over_shares, share_bounds
 
 
 @njit(nogil=True)
@@ -86,16 +87,41 @@ def test_two_calling_threads_get_teams_of_their_own():
     assert all(np.all(h == 50) for h in results.values())
 
 
+def test_a_job_left_running_by_an_interrupted_caller_finishes_before_the_next_one():
+    """What a KeyboardInterrupt in the caller's wait leaves behind: a job still running, or a
+    wake-up nobody took. Neither may let a later wait return early or lose a job."""
+    log = []
+
+    def job(seconds, mark):
+        time.sleep(seconds)
+        log.append(mark)
+
+    member = _Member()
+    member.start(job, (0.2, 1))  # the caller is "interrupted": it never waits for it
+    member.start(job, (0.0, 2))  # so this start first waits for job 1
+    assert member.wait() is None
+    assert log == [1, 2]
+    member.start(job, (0.0, 3))
+    time.sleep(0.1)  # job 3 is done and has released its wake-up before anyone waits ...
+    assert member.wait() is None  # ... which this wait does not need to take
+    t0 = time.perf_counter()
+    member.start(job, (0.2, 4))
+    assert member.wait() is None  # the stray wake-up must not end this wait early
+    assert time.perf_counter() - t0 >= 0.19
+    assert log == [1, 2, 3, 4]
+
+
 @pytest.mark.parametrize("threads", [1, 2])
 def test_gather_fields_reorders_every_field_and_hands_back_the_spares(threads):
     if threads > numba.config.NUMBA_NUM_THREADS:
         pytest.skip("needs two numba threads")
     rng = np.random.default_rng(3)
-    n = 257
+    n = 2 * LIGHT_SHARE + 1001  # large enough for two shares
     order = rng.permutation(n).astype(np.int32)
     fields = tuple(rng.standard_normal(n) for _ in range(5))
     expected = [f[order] for f in fields]
-    spares = tuple(np.empty(n) for _ in range(threads))
+    # the kernel always gets MAX_REORDER_SHARES spares; only the leading full-size ones are used
+    spares = tuple(np.empty(n if k < threads else 0) for k in range(MAX_REORDER_SHARES))
     ids = {id(a) for a in fields + spares}
     before = numba.get_num_threads()
     numba.set_num_threads(threads)
@@ -106,5 +132,6 @@ def test_gather_fields_reorders_every_field_and_hands_back_the_spares(threads):
     for got, want in zip(out, expected):
         np.testing.assert_array_equal(got, want)
     # the same arrays, reassigned: nothing allocated, nothing lost, none used twice
-    assert len(left) == threads
+    assert len(left) == MAX_REORDER_SHARES
     assert {id(a) for a in list(out) + list(left)} == ids
+    assert all(a.shape[0] == 0 for a in left[threads:])

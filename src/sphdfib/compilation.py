@@ -328,8 +328,11 @@ def _usable_cores() -> int:
 
 def _can_fork() -> bool:
     """Whether a helper may be forked from this process: on Linux, with no other Python thread.
-    numba's thread pool may be started (``get_num_threads`` starts it): between parallel regions
-    its threads wait, and the helper never runs parallel code, only the compiler."""
+    After a first step on two or more threads the step's thread team (shares.py) exists, so a
+    later precompile in the same process starts fresh interpreters instead (slower, and only
+    needed when a case calls kernels not compiled yet). numba's own thread pool may be started
+    (``get_num_threads`` starts it) but the step never runs a parallel region on it, and the
+    helper runs only the compiler."""
     import threading
 
     return sys.platform.startswith("linux") and hasattr(os, "fork") and threading.active_count() == 1

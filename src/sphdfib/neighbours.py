@@ -160,12 +160,22 @@ def gather_fields_shares(lo, hi, share, fields, scratch, order, n_shares):
             dst = src
 
 
+#: spare arrays handed to the reorder kernel: always this many, so that its argument types (and
+#: its compiled signature) do not depend on the thread count; the unused ones are empty
+MAX_REORDER_SHARES = 8
+
+
 def gather_fields(fields: tuple, scratch: tuple, order) -> tuple[list, list]:
     """Reorder every array of ``fields`` (one dtype) by ``order``, on the run's threads, one
-    share of the fields each, using the spare arrays ``scratch`` (one per share, at least as many
-    as the threads). Nothing is copied back: returns (the reordered fields, in the order given,
-    and the spare arrays left over), which are the same arrays as before, reassigned."""
-    shares = min(int(numba.get_num_threads()), len(fields), len(scratch), max(1, order.shape[0] // LIGHT_SHARE))
+    share of the fields each. ``scratch`` holds MAX_REORDER_SHARES spare arrays, of which the
+    leading ones with as many entries as ``order`` are used, one per share (the rest may be
+    empty); no more shares than those run. Nothing is copied back: returns (the reordered fields,
+    in the order given, and the spare arrays left over), the same arrays as before, reassigned."""
+    n = order.shape[0]
+    usable = 0
+    while usable < len(scratch) and scratch[usable].shape[0] == n:
+        usable += 1
+    shares = max(1, min(int(numba.get_num_threads()), len(fields), usable, n // LIGHT_SHARE))
     over_shares(gather_fields_shares, shares, fields, scratch, order, shares)
     out = list(fields)
     spare = list(scratch)

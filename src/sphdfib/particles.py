@@ -11,8 +11,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .neighbours import (CANDIDATE_FIELDS, N_RANGES, STENCIL_REACH, CellGrid, build_neighbour_order, gather_fields,
-                         occupied_cells)
+from .neighbours import (CANDIDATE_FIELDS, MAX_REORDER_SHARES, N_RANGES, STENCIL_REACH, CellGrid,
+                         build_neighbour_order, gather_fields, occupied_cells)
 
 FLUID = 0
 WALL = 1
@@ -50,9 +50,10 @@ class ParticleSet:
         self.surface_next = np.zeros(n, dtype=INT)
         self.cell = np.zeros(n, dtype=INT)
         self.order = np.zeros(n, dtype=INT)
-        # spare arrays for the reorder, one per thread (neighbours.gather_fields), made when needed
-        self._scratch_f: list[np.ndarray] = []
-        self._scratch_i: list[np.ndarray] = []
+        # spare arrays for the reorder (neighbours.gather_fields): one per share of it, the rest empty
+        self._scratch_f = [np.empty(0) for _ in range(MAX_REORDER_SHARES)]
+        self._scratch_i = [np.empty(0, dtype=INT) for _ in range(MAX_REORDER_SHARES)]
+        self._make_spares()
         self.cell_start = np.zeros(1, dtype=np.int64)
         self._cursor = np.zeros(0, dtype=np.int64)
         self.occupied = np.zeros(0, dtype=INT)
@@ -98,10 +99,7 @@ class ParticleSet:
             # with room to spare, so that a denser step does not reallocate every time
             size = int(need * 1.25) + 16
             self.candidates = np.zeros((threads, CANDIDATE_FIELDS, size))
-        spares = min(int(numba.get_num_threads()), len(STATE_INT) + 1)  # one per share of the reorder
-        if len(self._scratch_f) < spares:
-            self._scratch_f += [np.empty(self.n) for _ in range(spares - len(self._scratch_f))]
-            self._scratch_i += [np.empty(self.n, dtype=INT) for _ in range(spares - len(self._scratch_i))]
+        self._make_spares()
         for names, spare in ((STATE_FLOAT, "_scratch_f"), (STATE_INT + ("cell",), "_scratch_i")):
             arrays, left = gather_fields(tuple(getattr(self, name) for name in names), tuple(getattr(self, spare)),
                                          self.order)
@@ -113,6 +111,17 @@ class ParticleSet:
             self.trims = np.zeros((grid.n_cells, 2 * N_RANGES), dtype=np.uint16)
         else:
             self.trims[:] = 0
+
+    def _make_spares(self) -> None:
+        """Spare arrays for as many shares of the reorder as it can use now: one per thread, at
+        most one per integer field (the fewer kind) and MAX_REORDER_SHARES. The threads are
+        numba's for the calling thread, which may change between steps."""
+        n = self.n
+        want = min(int(numba.get_num_threads()), len(STATE_INT) + 1, MAX_REORDER_SHARES)
+        for spares, dtype in ((self._scratch_f, np.float64), (self._scratch_i, INT)):
+            for k in range(want):
+                if spares[k].shape[0] != n:
+                    spares[k] = np.empty(n, dtype=dtype)
 
     def state(self) -> dict[str, np.ndarray]:
         """Copies of the state arrays (for checkpoints)."""

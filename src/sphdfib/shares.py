@@ -55,7 +55,12 @@ def share_kernel(fastmath: bool = False):
 
 class _Member:
     """A thread of the team: it waits for a job, runs it with the GIL released (the kernel is
-    ``nogil``), and says it is done."""
+    ``nogil``), counts it done and wakes the caller.
+
+    Whether a job is done is the count of jobs finished against those issued, which only this
+    thread advances; the lock ``_done`` only wakes the caller. So a caller interrupted while it
+    waits (KeyboardInterrupt) can neither miss the end of a job nor take a later one's: the next
+    ``start`` first waits for a job still running, and a wake-up nobody took is harmless."""
 
     def __init__(self):
         self._go = threading.Lock()
@@ -64,7 +69,10 @@ class _Member:
         self._done.acquire()
         self._job = None
         self._error: BaseException | None = None
-        threading.Thread(target=self._serve, name="sphdfib-share", daemon=True).start()
+        self._issued = 0
+        self._finished = 0
+        self._thread = threading.Thread(target=self._serve, name="sphdfib-share", daemon=True)
+        self._thread.start()
 
     def _serve(self) -> None:
         while True:
@@ -72,23 +80,26 @@ class _Member:
             kernel, args = self._job
             try:
                 kernel(*args)
-            except BaseException as exc:  # handed to the caller in wait()
+            except BaseException as exc:  # handed to the caller by wait()
                 self._error = exc
-            self._job = None
-            self._done.release()
+            self._finished += 1
+            if self._done.locked():  # else a wake-up is still untaken: one is enough
+                self._done.release()
 
     def start(self, kernel, args: tuple) -> None:
+        self.wait()  # a job an interrupted caller left running finishes first
         self._job = (kernel, args)
+        self._issued += 1
         self._go.release()
 
     def wait(self) -> BaseException | None:
-        """Block until the job is done (even through a KeyboardInterrupt, so that no share is
-        still writing when the caller goes on); return the job's error, if any."""
+        """Block until the last job is done, even through a KeyboardInterrupt (so that no share
+        is still writing when the caller goes on); return its error, or the interrupt."""
         interrupted = None
-        while True:
+        while self._finished != self._issued:
             try:
-                self._done.acquire()
-                break
+                if not self._done.acquire(timeout=1.0) and not self._thread.is_alive():
+                    raise RuntimeError("a thread of sphdfib's team stopped")
             except KeyboardInterrupt as exc:
                 interrupted = exc
         error, self._error = self._error, None
@@ -124,21 +135,28 @@ def over_shares(kernel, n: int, *args, min_share: int = 1) -> None:
     than ``min_share`` (one share, in the calling thread, if n is below twice that).
 
     ``kernel`` must be a ``nogil`` numba kernel (``share_kernel``) whose shares write disjoint
-    entries. An error in any share is raised here, after every share has finished."""
+    entries. An error in any share is raised here after every share has finished (a
+    KeyboardInterrupt before any other error, else the calling thread's, else the first)."""
     shares = min(int(numba.get_num_threads()), max(1, n // max(1, min_share)))
     if shares <= 1:
         kernel(0, n, 0, *args)
         return
     bounds = share_bounds(n, shares)
     team = _team(shares - 1)
-    for s in range(1, shares):
-        team[s - 1].start(kernel, (bounds[s], bounds[s + 1], s) + args)
-    error = None
+    started: list[_Member] = []
+    error: BaseException | None = None
     try:
+        for s in range(1, shares):
+            team[s - 1].start(kernel, (bounds[s], bounds[s + 1], s) + args)
+            started.append(team[s - 1])
         kernel(bounds[0], bounds[1], 0, *args)
     except BaseException as exc:
         error = exc
-    for s in range(1, shares):
-        error = team[s - 1].wait() or error
+    finally:
+        for member in started:  # every share is done before anything is raised
+            err = member.wait()
+            if err is not None and (error is None or (isinstance(err, KeyboardInterrupt)
+                                                      and not isinstance(error, KeyboardInterrupt))):
+                error = err
     if error is not None:
         raise error

@@ -29,7 +29,7 @@ from .momentum import morris_laplacian_pair, pressure_pair
 
 @share_kernel(fastmath=True)
 def momentum_cells(
-    lo, hi, share,
+    k0, k1, share,
     x, y, u_visc, v_visc, rho, mass, vol, pterm, grad_rho_x, grad_rho_y, visc_corr_x, visc_corr_y,
     cell_start, occupied, n_occupied, trims, candidates, ncx, ncy, period_x, period_y, inv_h, alpha,
     delta_h_c0, hydro_coef_x, hydro_coef_y, nu, accel_x, accel_y, kind, diffuse_with_walls,
@@ -44,12 +44,12 @@ def momentum_cells(
     their density from the fluid, so diffusing into them is meaningless, and doing so let the
     hydrostatic tank drift (interior pressure error 1.8 % of rho0 g H at t = 10 with wall pairs,
     0.5 % without). A skipped partner enters the diffusion with zero volume. Runs over the
-    occupied cells lo..hi-1 (one share, shares.over_shares) with row ``share`` of the
+    occupied cells k0..k1-1 (one share, shares.over_shares) with row ``share`` of the
     ``candidates`` buffer (neighbours.py), skipping the
     candidates that pass 1 cut from the ends of each stencil range (``trims``; zero cuts nothing).
     """
     px_on, py_on, _, _ = periodic_factors(period_x, period_y)
-    for k in range(lo, hi):
+    for k in range(k0, k1):
         c = occupied[k]
         bx = candidates[share, 0]
         by = candidates[share, 1]
@@ -131,17 +131,18 @@ def momentum_pass(
 
 
 @share_kernel(fastmath=True)
-def continuity_cells(lo, hi, share, x, y, u, v, mass, cell_start, occupied, n_occupied, trims, candidates, ncx,
+def continuity_cells(k0, k1, share, x, y, u, v, mass, cell_start, occupied, n_occupied, trims, candidates, ncx,
                      ncy, period_x, period_y, inv_h, alpha, diffusion_rate, density_rate):
     """Pass 3: Drho_i/Dt = sum_j m_j (u_i - u_j) . grad_i W_ij + D_i (gather form).
 
     ``diffusion_rate`` (D_i from pass 2) may be the same array as ``density_rate``: each i reads
-    and writes only its own entry. Runs over the occupied cells lo..hi-1 (one share, shares.over_shares) with
-    row ``share`` of the ``candidates`` buffer (neighbours.py), skipping the candidates that pass 1 cut from the ends of
-    each stencil range (``trims``; zero cuts nothing).
+    and writes only its own entry. Runs over the occupied cells k0..k1-1 (one share,
+    shares.over_shares) with row ``share`` of the ``candidates`` buffer (neighbours.py), skipping
+    the candidates that pass 1 cut from the ends of each stencil range (``trims``; zero cuts
+    nothing).
     """
     px_on, py_on, _, _ = periodic_factors(period_x, period_y)
-    for k in range(lo, hi):
+    for k in range(k0, k1):
         c = occupied[k]
         bx = candidates[share, 0]
         by = candidates[share, 1]

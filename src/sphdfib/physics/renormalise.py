@@ -55,7 +55,7 @@ def invert_renormalisation(mxx, mxy, myy):
 
 @share_kernel(fastmath=True)
 def renormalisation_cells(
-    lo, hi, share,
+    k0, k1, share,
     x, y, u_visc, v_visc, rho, vol, cell_start, occupied, n_occupied, trims, candidates,
     ncx, ncy, period_x, period_y,
     inv_h, alpha, c_corr, renormalise_density, shift_coef, inv_w_dx, kind, surface, surface_next,
@@ -68,7 +68,7 @@ def renormalisation_cells(
     shifting displacement of fluid particles (``shift_coef`` = C_shift Ma (2h)^2; 0 disables it;
     ``inv_w_dx`` = 1/W(dx)). ``surface`` holds the free-surface flags of the previous step (read),
     ``surface_next`` receives this step's (written): two buffers, so no thread reads what another
-    writes. Runs over the ``n_occupied`` cells in ``occupied``, the share lo..hi-1 of them
+    writes. Runs over the ``n_occupied`` cells in ``occupied``, the share k0..k1-1 of them
     (shares.over_shares), with row ``share`` of the candidate buffer ``candidates``
     (neighbours.py). Writes ``trims[k]``, the candidates out of reach at the ends of cell k's
     stencil ranges (neighbours.cell_trims), before copying the rest: passes 2
@@ -77,7 +77,7 @@ def renormalisation_cells(
     px_on, py_on, _, _ = periodic_factors(period_x, period_y)
     support = 2.0 / inv_h
     reach2 = REACH_MARGIN * support * support
-    for k in range(lo, hi):
+    for k in range(k0, k1):
         c = occupied[k]
         bx = candidates[share, 0]
         by = candidates[share, 1]
