@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 from numba import njit
 
+import sphdfib.shares as shares_module
 from sphdfib.neighbours import LIGHT_SHARE, MAX_REORDER_SHARES, gather_fields
-from sphdfib.shares import _Member, over_shares, share_bounds
+from sphdfib.shares import _Member, on_shares, over_shares, share_bounds
 
 
 @njit(nogil=True)
@@ -71,13 +72,19 @@ def test_an_error_in_a_team_share_is_raised_in_the_caller_after_all_shares_finis
 
 
 def test_two_calling_threads_get_teams_of_their_own():
-    results = {}
+    """Two simulations run from two Python threads must not hand their shares to one team member
+    (one caller's wait would then take the other's job)."""
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("needs two numba threads")
+    results, members = {}, {}
 
     def run(key):
+        numba.set_num_threads(2)  # per calling thread
         hits = np.zeros(5000, dtype=np.int64)
         for _ in range(50):
             over_shares(_mark, hits.size, hits, np.zeros(hits.size, dtype=np.int64))
         results[key] = hits
+        members[key] = shares_module._local.team[0]
 
     threads = [threading.Thread(target=run, args=(k,)) for k in range(2)]
     for t in threads:
@@ -85,6 +92,7 @@ def test_two_calling_threads_get_teams_of_their_own():
     for t in threads:
         t.join()
     assert all(np.all(h == 50) for h in results.values())
+    assert members[0] is not members[1]
 
 
 def test_a_job_left_running_by_an_interrupted_caller_finishes_before_the_next_one():
@@ -135,3 +143,30 @@ def test_gather_fields_reorders_every_field_and_hands_back_the_spares(threads):
     assert len(left) == MAX_REORDER_SHARES
     assert {id(a) for a in list(out) + list(left)} == ids
     assert all(a.shape[0] == 0 for a in left[threads:])
+
+
+def test_on_shares_runs_the_kernel_over_the_named_argument_and_keeps_its_signature():
+    import inspect
+
+    entry = on_shares(_mark_from_arrays, "mark", "hits")
+    hits = np.zeros(777, dtype=np.int64)
+    entry(hits, np.zeros(777, dtype=np.int64))
+    assert np.all(hits == 1)
+    assert entry.__name__ == "mark"
+    assert list(inspect.signature(entry).parameters) == ["hits", "owner"]
+    counted = on_shares(_mark_count, "mark_count", "n")
+    hits = np.zeros(10, dtype=np.int64)
+    counted(np.int64(6), hits)  # an integer size, numpy's too
+    assert hits.tolist() == [1] * 6 + [0] * 4
+
+
+@njit(nogil=True)
+def _mark_from_arrays(lo, hi, share, hits, owner):
+    for i in range(lo, hi):
+        hits[i] += 1
+
+
+@njit(nogil=True)
+def _mark_count(lo, hi, share, n, hits):
+    for i in range(lo, hi):
+        hits[i] += 1

@@ -3,8 +3,8 @@
 numba compiles a kernel the first time it is called, one after the other in the order the step
 calls them, on one core: 9.1 s for the first step of the quick start after an install on
 the 2-core machine of benchmarks/README.md (19.5 s while the step's loops were ``prange``
-loops; shares.py says why they are not). The
-compilations are independent, so ``precompile`` hands them out over the run's threads instead:
+loops; shares.py says why they are not). The compilations are independent, so ``precompile``
+hands them out over the run's threads instead:
 helper processes each compile a share and write it to the numba cache, and the step then loads
 every kernel from it. On Linux the helpers are forked from this process, so they start with
 numpy, numba and sphdfib imported (0.8-1.6 s sooner done on the quick start than fresh

@@ -24,13 +24,12 @@ from numba import njit
 from .bodies import Body, MotionState
 from .neighbours import minimum_image, wrap_periodic
 from .particles import BODY, FLUID
-from .shares import LIGHT_SHARE, over_shares, share_kernel
+from .shares import LIGHT_SHARE, on_shares, share_kernel
 
 
 @share_kernel(fastmath=False)
-def rigid_body_kinematics_particles(
-    lo, hi, share, kind, body, x_ref, y_ref, states, x, y, us, vs, write_positions,
-                          period_x, period_y):
+def rigid_body_kinematics_particles(lo, hi, share, kind, body, x_ref, y_ref, states, x, y, us, vs, write_positions,
+                                    period_x, period_y):
     """Solid velocity (and, with ``write_positions``, position) of every body particle.
 
     ``states[b]`` = (X, Y, theta, U, V, omega) of body b at the target time; positions are placed
@@ -52,13 +51,8 @@ def rigid_body_kinematics_particles(
             y[i] = wrap_periodic(states[b, 1] + ry, period_y)
 
 
-def rigid_body_kinematics(kind, body, x_ref, y_ref, states, x, y, us, vs, write_positions,
-                          period_x, period_y):
-    """:func:`rigid_body_kinematics_particles` on the run's threads,
-    one share of the particles each (shares.over_shares)."""
-    over_shares(
-        rigid_body_kinematics_particles, kind.shape[0], kind, body, x_ref, y_ref, states, x, y, us, vs,
-        write_positions, period_x, period_y, min_share=LIGHT_SHARE)
+rigid_body_kinematics = on_shares(rigid_body_kinematics_particles, "rigid_body_kinematics", "kind",
+                                  min_share=LIGHT_SHARE)
 
 
 @njit(cache=True)
@@ -147,8 +141,7 @@ class BodyLoad:
     v: float = 0.0
 
 
-def body_load(
-    body: Body, virtual: np.ndarray, before: MotionState, after: MotionState, dt: float) -> BodyLoad:
+def body_load(body: Body, virtual: np.ndarray, before: MotionState, after: MotionState, dt: float) -> BodyLoad:
     """F_dyn = F_virtual + M_int (U^{n+1} - U^n)/dt and the coefficients C = F / (0.5 rho0 U^2 L)."""
     ax = (after.u - before.u) / dt
     ay = (after.v - before.v) / dt

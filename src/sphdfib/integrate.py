@@ -16,7 +16,7 @@ from numba import njit
 
 from .neighbours import wrap_periodic
 from .particles import FLUID, WALL
-from .shares import LIGHT_SHARE, over_shares, share_kernel
+from .shares import LIGHT_SHARE, on_shares, share_kernel
 
 
 @share_kernel(fastmath=True)
@@ -49,12 +49,7 @@ def predict_and_force_particles(lo, hi, share, u, v, ax, ay, eta, us, vs, fvx, f
             y[i] += drift * v[i]
 
 
-def predict_and_force(u, v, ax, ay, eta, us, vs, fvx, fvy, dt, x, y, kind, drift):
-    """:func:`predict_and_force_particles` on the run's threads,
-    one share of the particles each (shares.over_shares)."""
-    over_shares(
-        predict_and_force_particles, u.shape[0], u, v, ax, ay, eta, us, vs, fvx, fvy, dt, x, y, kind, drift,
-        min_share=LIGHT_SHARE)
+predict_and_force = on_shares(predict_and_force_particles, "predict_and_force", "u", min_share=LIGHT_SHARE)
 
 
 @share_kernel(fastmath=True)
@@ -98,14 +93,8 @@ def update_density_and_drift_particles(lo, hi, share, x, y, u, v, rho, density_r
             y[i] = wrap_periodic(y[i] + dt_drift * v[i] + sy, period_y)
 
 
-def update_density_and_drift(x, y, u, v, rho, density_rate, kind, shift_x, shift_y, grad_rho_x,
-                             grad_rho_y, max_shift, dt, dt_drift, period_x, period_y, wall_density_floor):
-    """:func:`update_density_and_drift_particles` on the run's threads,
-    one share of the particles each (shares.over_shares)."""
-    over_shares(
-        update_density_and_drift_particles, x.shape[0], x, y, u, v, rho, density_rate, kind, shift_x, shift_y,
-        grad_rho_x, grad_rho_y, max_shift, dt, dt_drift, period_x, period_y, wall_density_floor,
-        min_share=LIGHT_SHARE)
+update_density_and_drift = on_shares(update_density_and_drift_particles, "update_density_and_drift", "x",
+                                     min_share=LIGHT_SHARE)
 
 
 @njit(cache=True, fastmath=True)

@@ -15,10 +15,9 @@ in benchmarks/README.md); smaller cells would add ranges faster than they remove
 The pair passes run over the occupied cells, one share of them per thread (shares.py): the
 candidates of the cell's stencil (its five ranges) are first copied into the share's buffer, one
 contiguous array per field, and every particle of the cell then runs one long loop over that
-buffer. A stencil row
-holds about 11 candidates, so a loop per row ran 2 vector iterations and a scalar remainder; one
-loop of about 57 candidates per particle made the step 1.3x (h/dx = 1.5) to 1.6x (h/dx = 2)
-faster (benchmarks/README.md). The candidates are shifted to their periodic images as they are
+buffer. A stencil row holds about 11 candidates, so a loop per row ran 2 vector iterations and a
+scalar remainder; one loop of about 57 candidates per particle made the step 1.3x (h/dx = 1.5) to
+1.6x (h/dx = 2) faster (benchmarks/README.md). The candidates are shifted to their periodic images as they are
 copied (stencil_image_shifts), because a minimum-image floor per pair kept the long loop from
 vectorising. Each particle still sums its candidates in the same order, whatever the thread
 count.
@@ -51,7 +50,7 @@ import numba
 import numpy as np
 from numba import njit
 
-from .shares import LIGHT_SHARE, over_shares, share_kernel
+from .shares import LIGHT_SHARE, on_shares, over_shares, share_kernel
 
 #: cells per kernel support: the stencil is (2 STENCIL_REACH + 1)^2 cells of side >= 2h/STENCIL_REACH
 STENCIL_REACH = 2
@@ -116,10 +115,7 @@ def cell_of_particles(lo, hi, share, x, y, x0, y0, inv_cx, inv_cy, ncx, ncy, cel
         cell[i] = iy * ncx + ix
 
 
-def cell_of(x, y, x0, y0, inv_cx, inv_cy, ncx, ncy, cell):
-    """:func:`cell_of_particles` on the run's threads,
-    one share of the particles each (shares.over_shares)."""
-    over_shares(cell_of_particles, x.shape[0], x, y, x0, y0, inv_cx, inv_cy, ncx, ncy, cell, min_share=LIGHT_SHARE)
+cell_of = on_shares(cell_of_particles, "cell_of", "x", min_share=LIGHT_SHARE)
 
 
 @njit(cache=True)
@@ -354,8 +350,8 @@ def occupied_cells(cell_start, out):
     """Writes the indices of the non-empty cells, in order, to ``out``; returns their count and
     the most particles any cell holds.
 
-    The pair passes share these cells out between the threads: a free-surface tank leaves the cells above
-    the water empty, and a parallel loop over all cells would hand one thread mostly empty ones.
+    The pair passes share these cells out between the threads: a free-surface tank leaves the
+    cells above the water empty, and shares of all cells would give one thread mostly empty ones.
     A stencil holds at most (2 STENCIL_REACH + 1)^2 times the largest occupancy candidates: the
     length the candidate buffers need (only the filled part of a buffer is ever touched, so the
     bound may be loose).

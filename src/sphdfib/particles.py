@@ -94,7 +94,7 @@ class ParticleSet:
             self.occupied = np.zeros(grid.n_cells, dtype=INT)
         self.n_occupied, most = occupied_cells(self.cell_start, self.occupied)
         need = (2 * STENCIL_REACH + 1) ** 2 * most
-        threads = numba.config.NUMBA_NUM_THREADS  # the most threads a run may use: share numbers stay below it
+        threads = numba.config.NUMBA_NUM_THREADS  # the most threads a run may use: shares stay below it
         if self.candidates.shape[2] < need or self.candidates.shape[0] != threads:
             # with room to spare, so that a denser step does not reallocate every time
             size = int(need * 1.25) + 16

@@ -25,6 +25,7 @@ and per light loop, and one for the whole reorder of the particle arrays (neighb
 
 from __future__ import annotations
 
+import inspect
 import threading
 
 import numba
@@ -160,3 +161,25 @@ def over_shares(kernel, n: int, *args, min_share: int = 1) -> None:
                 error = err
     if error is not None:
         raise error
+
+
+def on_shares(kernel, name: str, size: str, min_share: int = 1):
+    """The entry point ``name`` that the step calls for a share kernel: a function taking the
+    kernel's arguments after (lo, hi, share), positionally, that runs ``over_shares`` over
+    range(n), where n is the argument named ``size`` (an integer, or an array: its length).
+
+    One definition instead of a wrapper per kernel that repeats its parameter list twice (the
+    lists could then drift apart). The entry point carries the kernel's signature without its
+    first three parameters, for help() and the docs."""
+    params = list(inspect.signature(kernel.py_func).parameters.values())[3:]
+    where = [p.name for p in params].index(size)
+
+    def run(*args):
+        n = args[where]
+        over_shares(kernel, n.shape[0] if getattr(n, "ndim", 0) else int(n), *args, min_share=min_share)
+
+    run.__name__ = run.__qualname__ = name
+    run.__module__ = kernel.py_func.__module__
+    run.__signature__ = inspect.Signature(params)
+    run.__doc__ = f":func:`{kernel.py_func.__name__}` on the run's threads, one share of its range each (shares.py)."
+    return run

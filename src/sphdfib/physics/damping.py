@@ -12,7 +12,7 @@ over the zone rather than reflected at its edge; R_max of about 10 absorbs a wav
 from __future__ import annotations
 
 from ..particles import FLUID
-from ..shares import LIGHT_SHARE, over_shares, share_kernel
+from ..shares import LIGHT_SHARE, on_shares, share_kernel
 
 
 @share_kernel(fastmath=False)
@@ -33,9 +33,4 @@ def damp_velocity_particles(lo, hi, share, x, u, v, kind, left, right_start, rig
             v[i] *= factor
 
 
-def damp_velocity(x, u, v, kind, left, right_start, right, strength, dt):
-    """:func:`damp_velocity_particles` on the run's threads,
-    one share of the particles each (shares.over_shares)."""
-    over_shares(
-        damp_velocity_particles, x.shape[0], x, u, v, kind, left, right_start, right, strength, dt,
-        min_share=LIGHT_SHARE)
+damp_velocity = on_shares(damp_velocity_particles, "damp_velocity", "x", min_share=LIGHT_SHARE)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ..shares import LIGHT_SHARE, over_shares, share_kernel
+from ..shares import LIGHT_SHARE, on_shares, share_kernel
 
 
 @share_kernel(fastmath=True)
@@ -19,9 +19,4 @@ def equation_of_state_particles(lo, hi, share, rho, mass, c0, p_background, pter
         vol[i] = mass[i] / r
 
 
-def equation_of_state(rho, mass, c0, p_background, pterm, vol):
-    """:func:`equation_of_state_particles` on the run's threads,
-    one share of the particles each (shares.over_shares)."""
-    over_shares(
-        equation_of_state_particles, rho.shape[0], rho, mass, c0, p_background, pterm, vol,
-        min_share=LIGHT_SHARE)
+equation_of_state = on_shares(equation_of_state_particles, "equation_of_state", "rho", min_share=LIGHT_SHARE)

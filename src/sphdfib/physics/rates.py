@@ -22,7 +22,7 @@ from ..kernels import wendland_c2_f
 from ..neighbours import (N_RANGES, candidate_bounds, periodic_factors, range_image_shift, stencil_image_shifts,
                           stencil_ranges)
 from ..particles import WALL
-from ..shares import over_shares, share_kernel
+from ..shares import on_shares, share_kernel
 from .continuity import continuity_pair, density_diffusion_pair
 from .momentum import morris_laplacian_pair, pressure_pair
 
@@ -116,18 +116,7 @@ def momentum_cells(
             ay[i] = apy + nu * (ly + visc_corr_y[i]) + accel_y
 
 
-def momentum_pass(
-    x, y, u_visc, v_visc, rho, mass, vol, pterm, grad_rho_x, grad_rho_y, visc_corr_x, visc_corr_y, cell_start,
-    occupied, n_occupied, trims, candidates, ncx, ncy, period_x, period_y, inv_h, alpha, delta_h_c0,
-    hydro_coef_x, hydro_coef_y, nu, accel_x, accel_y, kind, diffuse_with_walls, diffusion_rate, ax, ay,
-):
-    """Pass 2: :func:`momentum_cells` on the run's threads,
-    one share of the occupied cells each (shares.over_shares)."""
-    over_shares(
-        momentum_cells, n_occupied, x, y, u_visc, v_visc, rho, mass, vol, pterm, grad_rho_x, grad_rho_y,
-        visc_corr_x, visc_corr_y, cell_start, occupied, n_occupied, trims, candidates, ncx, ncy, period_x,
-        period_y, inv_h, alpha, delta_h_c0, hydro_coef_x, hydro_coef_y, nu, accel_x, accel_y, kind,
-        diffuse_with_walls, diffusion_rate, ax, ay)
+momentum_pass = on_shares(momentum_cells, "momentum_pass", "n_occupied")
 
 
 @share_kernel(fastmath=True)
@@ -177,12 +166,4 @@ def continuity_cells(k0, k1, share, x, y, u, v, mass, cell_start, occupied, n_oc
             density_rate[i] = dcont + diffusion_rate[i]
 
 
-def continuity_pass(
-    x, y, u, v, mass, cell_start, occupied, n_occupied, trims, candidates, ncx, ncy, period_x, period_y,
-    inv_h, alpha, diffusion_rate, density_rate,
-):
-    """Pass 3: :func:`continuity_cells` on the run's threads,
-    one share of the occupied cells each (shares.over_shares)."""
-    over_shares(
-        continuity_cells, n_occupied, x, y, u, v, mass, cell_start, occupied, n_occupied, trims, candidates,
-        ncx, ncy, period_x, period_y, inv_h, alpha, diffusion_rate, density_rate)
+continuity_pass = on_shares(continuity_cells, "continuity_pass", "n_occupied")

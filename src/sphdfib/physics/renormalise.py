@@ -36,7 +36,7 @@ from numba import njit
 from ..kernels import wendland_c2, wendland_c2_f
 from ..neighbours import (N_RANGES, REACH_MARGIN, candidate_bounds, cell_trims, periodic_factors,
                           range_image_shift, stencil_image_shifts, stencil_ranges)
-from ..shares import over_shares, share_kernel
+from ..shares import on_shares, share_kernel
 
 DET_MIN = 1.0e-2  # full support gives det M = 1; a particle with a quarter of its support ~ 0.06
 LAMBDA_SURFACE = 0.75  # smallest eigenvalue of M below which a fluid particle is on the free surface
@@ -184,15 +184,4 @@ def renormalisation_cells(
             shift_y[i] = dsy
 
 
-def renormalisation_pass(
-    x, y, u_visc, v_visc, rho, vol, cell_start, occupied, n_occupied, trims, candidates, ncx, ncy, period_x,
-    period_y, inv_h, alpha, c_corr, renormalise_density, shift_coef, inv_w_dx, kind, surface, surface_next,
-    grad_rho_x, grad_rho_y, visc_corr_x, visc_corr_y, shift_x, shift_y,
-):
-    """Pass 1: :func:`renormalisation_cells` on the run's threads,
-    one share of the occupied cells each (shares.over_shares)."""
-    over_shares(
-        renormalisation_cells, n_occupied, x, y, u_visc, v_visc, rho, vol, cell_start, occupied, n_occupied,
-        trims, candidates, ncx, ncy, period_x, period_y, inv_h, alpha, c_corr, renormalise_density,
-        shift_coef, inv_w_dx, kind, surface, surface_next, grad_rho_x, grad_rho_y, visc_corr_x, visc_corr_y,
-        shift_x, shift_y)
+renormalisation_pass = on_shares(renormalisation_cells, "renormalisation_pass", "n_occupied")

@@ -25,7 +25,7 @@ from numba import njit
 from ..kernels import wendland_c2
 from ..neighbours import N_RANGES, minimum_image, periodic_factors, stencil_ranges
 from ..particles import BODY, FLUID, WALL
-from ..shares import over_shares, share_kernel
+from ..shares import on_shares, share_kernel
 
 
 @njit(cache=True, inline="always")
@@ -199,15 +199,4 @@ def wall_boundary_particles(
                 rho[i] = 1.0
 
 
-def wall_boundary_pass(
-    x, y, u, v, rho, kind, us, vs, cell, cell_start, ncx, ncy, period_x, period_y, inv_h, alpha, c0,
-    p_background, gx, gy, adami_walls, extrapolate_bodies, body_surface_velocity, wall_gradient, normal_ghost,
-    xlo, xhi, ylo, yhi, u_visc, v_visc, u_mirror, v_mirror, body_gradient, body_nx, body_ny, body_depth,
-):
-    """The wall pass: :func:`wall_boundary_particles` on the run's threads,
-    one share of the particles each (shares.over_shares)."""
-    over_shares(
-        wall_boundary_particles, x.shape[0], x, y, u, v, rho, kind, us, vs, cell, cell_start, ncx, ncy,
-        period_x, period_y, inv_h, alpha, c0, p_background, gx, gy, adami_walls, extrapolate_bodies,
-        body_surface_velocity, wall_gradient, normal_ghost, xlo, xhi, ylo, yhi, u_visc, v_visc, u_mirror,
-        v_mirror, body_gradient, body_nx, body_ny, body_depth)
+wall_boundary_pass = on_shares(wall_boundary_particles, "wall_boundary_pass", "x")
