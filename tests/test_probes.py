@@ -96,3 +96,28 @@ def test_reference_asymmetry_is_zero_for_a_symmetric_profile_and_measures_an_off
     a = reference_asymmetry(ref)
     assert a["u_phi180_x+0.0"] == pytest.approx(2 * np.sqrt(np.mean(odd**2)), rel=1e-12)
     assert a["v_phi180_x+0.0"] == pytest.approx(0.2, rel=1e-12)
+
+
+def test_no_symmetric_profile_beats_the_symmetric_floor_of_asymmetric_data():
+    from sphdfib.post.dutsch import profile_errors, symmetric_floor
+
+    y = np.linspace(-1.0, 1.0, 41)  # a point set symmetric about y = 0, as the floor assumes
+    data = np.exp(-4 * (y - 0.1) ** 2)  # a u profile whose peak sits off the axis by 0.1
+    ref = {("u", 180, 0.0): (y, data)}
+    floor = symmetric_floor(ref)["u_phi180_x+0.0"]
+    assert floor > 0.05
+
+    def station_rms(profile):
+        table = {"t": np.zeros_like(y), "phase": np.full_like(y, 180.0), "y": y + 8.0, "u": profile,
+                 "v": np.zeros_like(y)}
+        return profile_errors({0.0: table}, ref, 8.0, 1.0, 1.0)["u_phi180_x+0.0"]["rms"]
+
+    # the symmetrised data are exactly the floor away from the data
+    assert station_rms(0.5 * (data + data[::-1])) == pytest.approx(floor, rel=1e-12)
+    # every other symmetric profile is further away at the points or at their mirror images
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        s = rng.normal(size=y.size)
+        s = 0.5 * (data + data[::-1]) + 0.1 * 0.5 * (s + s[::-1])
+        mirror_rms = np.sqrt(np.mean((s - data[::-1]) ** 2))
+        assert station_rms(s) + mirror_rms >= 2 * floor - 1e-12

@@ -196,6 +196,22 @@ def plot_force_history(h: dict, path: Path, res: int) -> Path:
     return path
 
 
+def lbm_station_errors() -> dict | None:
+    """The finest run of `lbm_reference.py` (its ``lbm_reference.json`` beside this script): its
+    name and its RMS per station against the data, or None where it has not been run."""
+    path = HERE / "lbm_reference.json"
+    if not path.exists():
+        return None
+    rep = json.loads(path.read_text())
+    ladder = [k for k, r in rep["lbm"].items() if r["u_lat"] == 0.05]
+    if not ladder:
+        return None
+    finest = max(ladder, key=lambda k: (rep["lbm"][k]["cells_per_d"], rep["lbm"][k]["periods"]))
+    r = rep["lbm"][finest]
+    return {"name": f"{r['cells_per_d']} cells per D, {r['periods']} periods",
+            "stations": {k: row[finest] for k, row in rep["stations"].items() if finest in row}}
+
+
 def results_table(results: dict) -> str:
     """Markdown tables: one line per resolution, then the stations of each."""
     lines = ["| run | D/dx | c0 / U_m | particles | periods run (fitted) | steps | wall time (s) | stations < 0.1 U_m | "
@@ -215,16 +231,25 @@ def results_table(results: dict) -> str:
             f"{r['stations_below_0.1']}/{r['stations_total']} | {r['station_rms_mean']:.3f} / {r['station_rms_max']:.3f} | "
             f"{fmt('cd_least_squares')} | {fmt('cd_fourier')} | {fmt('ci_least_squares')} | {fmt('ci_fourier')} | "
             f"{'yes' if r['pass'] else 'NO'} |")
+    lbm = lbm_station_errors()
     for key in keys:
         r = results[key]
         asym = r.get("reference_asymmetry", {})
         lines += ["", f"`{key}`: RMS per station / U_m at D/dx = {r['d_over_dx']}, c0 = {r['c0']:g} U_m, "
-                  f"{r['periods_run']:g} periods, and the RMS difference of the data "
+                  f"{r['periods_run']:g} periods; the RMS difference of the data "
                   "from their own mirror image about y = 0 (the flow is symmetric; "
-                  "`sphdfib.post.dutsch.reference_asymmetry`):", "",
-                  "| station | RMS, SPH vs data | data vs mirrored data |", "|---|---|---|"]
-        lines += [f"| {k} | {v:.3f}{'' if v < 0.1 else ' (above 0.1)'} | "
-                  f"{asym[k]:.3f} |" if k in asym else f"| {k} | {v:.3f} | |" for k, v in sorted(r["stations"].items())]
+                  "`sphdfib.post.dutsch.reference_asymmetry`) and half of it, the floor for any symmetric flow "
+                  "(`symmetric_floor`)"
+                  + (f"; and the independent lattice-Boltzmann solution ({lbm['name']}, `lbm_reference.py`) against "
+                     "the same data" if lbm else "") + ":", "",
+                  "| station | RMS, SPH vs data | data vs mirrored data | symmetric floor |"
+                  + (" lbmpy vs data |" if lbm else ""), "|---|---|---|---|" + ("---|" if lbm else "")]
+        for k, v in sorted(r["stations"].items()):
+            cells = [f"{v:.3f}{'' if v < 0.1 else ' (above 0.1)'}",
+                     f"{asym[k]:.3f}" if k in asym else "", f"{0.5 * asym[k]:.3f}" if k in asym else ""]
+            if lbm:
+                cells.append(f"{lbm['stations'][k]:.3f}" if k in lbm["stations"] else "")
+            lines.append(f"| {k} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 

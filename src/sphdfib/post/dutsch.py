@@ -57,6 +57,19 @@ def reference_asymmetry(reference) -> dict[str, float]:
     return result
 
 
+def symmetric_floor(reference) -> dict[str, float]:
+    """How close a flow symmetric about the line of motion can come to each reference profile.
+
+    For a symmetric profile s (s(-y) = s(y) for u, -s(y) for v) and the data d, the differences
+    at a point and at its mirror image add up to the data's own asymmetry, d(y) - sign d(-y) =
+    (d(y) - s(y)) - sign (d(-y) - s(-y)); so the RMS error at the data points and the RMS error at
+    their mirror images sum to at least ``reference_asymmetry`` (the triangle inequality), and the
+    symmetrised data, the symmetric profile nearest to the data, are exactly half of it away from
+    them. Half the asymmetry is therefore the station error that a symmetric solution, however
+    accurate, should not expect to beat. Same keys as ``profile_errors``."""
+    return {k: 0.5 * v for k, v in reference_asymmetry(reference).items()}
+
+
 def read_probe(path: Path) -> dict[str, np.ndarray]:
     """Columns of a probes/<name>.csv file (the run-directory format) as float arrays."""
     data = np.atleast_1d(np.genfromtxt(path, delimiter=",", names=True, dtype=float))
