@@ -121,3 +121,18 @@ def test_no_symmetric_profile_beats_the_symmetric_floor_of_asymmetric_data():
         s = 0.5 * (data + data[::-1]) + 0.1 * 0.5 * (s + s[::-1])
         mirror_rms = np.sqrt(np.mean((s - data[::-1]) ** 2))
         assert station_rms(s) + mirror_rms >= 2 * floor - 1e-12
+
+
+def test_reference_asymmetry_skips_mirror_points_that_fall_in_a_gap_of_the_data():
+    from sphdfib.post.dutsch import reference_asymmetry
+
+    # a profile with the cylinder's gap, sampled at points that are not mirror pairs; |y| is
+    # linear on each side, so interpolation is exact everywhere but across the gap
+    y = np.concatenate([np.arange(-1.0, -0.499, 0.05), np.arange(0.6, 1.001, 0.05)])
+    ref = {("u", 180, 0.0): (y, 2.0 - np.abs(y))}
+    assert reference_asymmetry(ref)["u_phi180_x+0.0"] < 1e-12
+    # without the gap test the mirrors of -0.55 and -0.5 fall in (-0.5, 0.6) and the
+    # interpolation across it reports an asymmetry that the profile does not have
+    inside = (-y >= y.min()) & (-y <= y.max())
+    mirror = np.interp(-y[inside], y, 2.0 - np.abs(y))
+    assert np.abs((2.0 - np.abs(y[inside])) - mirror).max() > 0.01

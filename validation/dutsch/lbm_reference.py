@@ -1,8 +1,9 @@
 """Independent reference for the Dütsch case: the same flow by lattice Boltzmann (lbmpy).
 
     pip install '.[validation]'
-    python validation/dutsch/lbm_reference.py                  # D = 40 and 80 cells, 10 periods: 17 min on 2 cores
-    python validation/dutsch/lbm_reference.py --run 40 --run 80 --run 120:6 --run 40:6 --run 40:10:0.025
+    python validation/dutsch/lbm_reference.py --sph-run validation/dutsch/runs/d40
+        # D = 40, 80 and 120 cells per D for 10 periods, and D = 40 at half the Mach number:
+        # about 70 min on 2 cores; --run D[:PERIODS[:U_LAT]] for others
 
 Why: three of the 24 profile stations of `compare.py` stay above 0.1 U_m at D/dx = 20 and 40.
 Whether that is an error of SPH-DFIB or a difference between the measured flow and any
@@ -33,10 +34,14 @@ cylinder.
   of a period), as in an unbounded fluid; the largest remaining error after the first period is
   recorded.
 
-The profiles are sampled in the last period at 180, 210 and 330 deg (bilinear interpolation of
-the cell-centred velocity, none inside the cylinder); the Morison coefficients are fitted to the
-in-line force over the periods after the third by `sphdfib.post.coefficients`, as for SPH. Each
-run is kept as JSON in `runs/lbm/` (git-ignored) and reused.
+The profiles are sampled at 180, 210 and 330 deg in every period after the third (bilinear
+interpolation of the cell-centred velocity, none inside the cylinder). They are compared with the
+data averaged over those periods at each phase, because the impulsive start rings the periodic
+box's sound modes, whose velocity (about 0.01-0.02 U_m) would otherwise ride on any one period's
+profile; the last period alone and the spread between periods are reported beside the mean. The
+Morison coefficients are fitted to the in-line force over the periods after the third by
+`sphdfib.post.coefficients`, as for SPH. Each run is kept as JSON in `runs/lbm/` (git-ignored) and
+reused.
 """
 
 from __future__ import annotations
@@ -59,7 +64,8 @@ KC = 5.0
 RE = 100.0
 BOX = 16.0  # in D, as the SPH tank
 PROFILE_HALF_SPAN = 2.0  # profiles over -2 D .. 2 D, as the SPH probes
-PROFILE_POINTS = 81
+PROFILE_POINTS = 321  # 0.0125 D apart: linear interpolation onto the data moves a station by < 0.001
+START_PERIODS = 3  # skipped by the fits and the profile average, as for SPH
 
 
 def oscillating_cylinder(cells_per_d: int, u_lat: float):
@@ -129,9 +135,9 @@ def run_lbm(cells_per_d: int, periods: int = 10, u_lat: float = 0.05, samples_pe
     omega_osc = 2.0 * math.pi / period_steps
     amplitude = KC * cells_per_d / (2.0 * math.pi)  # A in cells
     every = max(1, int(round(period_steps / samples_per_period)))
-    # the steps nearest to the profile phases in the last period
-    last = (periods - 1) * period_steps
-    profile_steps = {int(round(last + ph / 360.0 * period_steps)): ph for ph in PHASES}
+    # the steps nearest to the profile phases, in every period after the third (START_PERIODS)
+    profile_steps = {int(round((k + ph / 360.0) * period_steps)): (k + 1, ph)
+                     for k in range(START_PERIODS, periods) for ph in PHASES}
     # start at full speed: uniform u_lat in the cylinder's frame (u_b(0) = -U_m)
     for b in step.data_handling.iterate(ghost_layers=False):
         b[step.velocity_data_name][..., 0] = u_lat
@@ -169,35 +175,57 @@ def run_lbm(cells_per_d: int, periods: int = 10, u_lat: float = 0.05, samples_pe
                 if done > period_steps:  # after the impulsive start's first period
                     mean_err.append(error / u_lat)
             if done in profile_steps:
-                ph = profile_steps[done]
+                period, ph = profile_steps[done]
                 x_b = -amplitude * math.sin(omega_osc * done)  # cells from the mean position
                 u_b = -u_lat * math.cos(omega_osc * done)
                 y = np.linspace(-PROFILE_HALF_SPAN, PROFILE_HALF_SPAN, PROFILE_POINTS)
                 for x in STATIONS:
                     xc = 0.5 * n + x * cells_per_d - x_b
                     prof = _profile(vel, solid, xc, 0.5 * n + y * cells_per_d)
-                    profiles[f"{ph}_{x:+.1f}"] = {
-                        "phase": ph, "x": x, "t": done / period_steps, "y": y.tolist(),
+                    profiles[f"{period}_{ph}_{x:+.1f}"] = {
+                        "period": period, "phase": ph, "x": x, "t": done / period_steps, "y": y.tolist(),
                         "u": ((prof[:, 0] + u_b) / u_lat).tolist(), "v": (prof[:, 1] / u_lat).tolist()}
     wall = time.perf_counter() - t0
     t = np.array(t_hist)
     cx = np.array(cx_hist)
-    mask = whole_cycles(t, 1.0, 3.0)
+    mask = whole_cycles(t, 1.0, float(START_PERIODS))
     phase = 2.0 * math.pi * t[mask]
     cd_ls, ci_ls = morison_least_squares(phase, cx[mask], KC)
     cd_f, ci_f = morison_fourier(phase, cx[mask], KC)
+    acoustic = acoustic_residual(t[mask], cx[mask], samples_per_period)
     return {"cells_per_d": cells_per_d, "box_cells": n, "u_lat": u_lat, "omega": omega, "re": RE, "kc": KC,
             "periods": periods, "steps": n_steps, "wall_seconds": wall, "mlups": n * n * n_steps / wall / 1e6,
             "cd_least_squares": cd_ls, "ci_least_squares": ci_ls, "cd_fourier": cd_f, "ci_fourier": ci_f,
             "periods_fitted": int(round((t[mask][-1] - t[mask][0]))),
             "mean_velocity_error_max": float(np.max(np.abs(mean_err))) if mean_err else None,
+            "cx_acoustic_rms_per_period": acoustic,
             "t": t_hist, "cx": cx_hist, "cy": cy_hist, "profiles": profiles}
+
+
+def acoustic_residual(t: np.ndarray, cx: np.ndarray, samples_per_period: int, above: float = 6.0) -> list[float]:
+    """RMS per period of the in-line force above ``above`` times the oscillation frequency.
+
+    The impulsive start rings the periodic box's sound modes (the lowest at c_s P / N = 3.6
+    cycles per period at u_lat = 0.05, whatever D); their force lies between the motion's harmonics
+    and decays slowly. Measured here, on whole periods, so that their share in the sampled
+    profiles can be judged (the profiles are also averaged over the periods for that reason)."""
+    spectrum = np.fft.rfft(cx - cx.mean())
+    cycles = len(cx) / samples_per_period
+    freq = np.arange(len(spectrum)) / cycles  # in cycles per oscillation period
+    spectrum[freq <= above] = 0.0
+    high = np.fft.irfft(spectrum, n=len(cx))
+    n = int(round(cycles))
+    return [float(np.sqrt(np.mean(chunk**2))) for chunk in np.array_split(high, n)]
+
+
+#: bump when run_lbm changes what it computes, so that older cached runs are not reused
+CACHE_VERSION = 2
 
 
 def cached_run(cells_per_d: int, periods: int, cache: Path, u_lat: float = 0.05) -> dict:
     """``run_lbm`` kept as JSON in ``cache`` (written whole, then renamed) and reused."""
     tag = "" if u_lat == 0.05 else f"_u{u_lat:g}"
-    path = cache / f"lbm_d{cells_per_d}_p{periods}{tag}.json"
+    path = cache / f"lbm_v{CACHE_VERSION}_d{cells_per_d}_p{periods}{tag}.json"
     if path.exists():
         return json.loads(path.read_text())
     r = run_lbm(cells_per_d, periods, u_lat)
@@ -208,18 +236,43 @@ def cached_run(cells_per_d: int, periods: int, cache: Path, u_lat: float = 0.05)
     return r
 
 
-def as_probes(r: dict) -> dict[float, dict[str, np.ndarray]]:
-    """The LBM profiles as probe tables (the columns `profile_errors` reads), keyed by station."""
+def as_probes(r: dict, which: str = "mean") -> dict[float, dict[str, np.ndarray]]:
+    """The LBM profiles as probe tables (the columns `profile_errors` reads), keyed by station:
+    ``which`` = "last" for the last period's, "mean" for the average over the periods after the
+    third at each phase (what the flow does every period, with the box's sound averaged out)."""
     probes = {}
+    last = max(p["period"] for p in r["profiles"].values())
     for x in STATIONS:
-        rows = [p for p in r["profiles"].values() if abs(p["x"] - x) < 1e-9]
-        probes[x] = {
-            "t": np.concatenate([np.full(len(p["y"]), p["t"]) for p in rows]),
-            "phase": np.concatenate([np.full(len(p["y"]), float(p["phase"])) for p in rows]),
-            "y": np.concatenate([p["y"] for p in rows]),
-            "u": np.concatenate([p["u"] for p in rows]),
-            "v": np.concatenate([p["v"] for p in rows])}
+        tables = []
+        for ph in PHASES:
+            rows = [p for p in r["profiles"].values() if abs(p["x"] - x) < 1e-9 and p["phase"] == ph]
+            if which == "last":
+                rows = [p for p in rows if p["period"] == last]
+            if not rows:
+                continue
+            y = np.array(rows[0]["y"])
+            tables.append({"t": np.full(len(y), max(p["t"] for p in rows)), "phase": np.full(len(y), float(ph)),
+                           "y": y, "u": np.mean([p["u"] for p in rows], axis=0),
+                           "v": np.mean([p["v"] for p in rows], axis=0)})
+        probes[x] = {k: np.concatenate([tb[k] for tb in tables]) for k in ("t", "phase", "y", "u", "v")}
     return probes
+
+
+def profile_spread(r: dict) -> dict[str, float]:
+    """Per station, the largest RMS difference between one period's profile and the mean over the
+    periods after the third: how much the sampled profile of any single period can be trusted."""
+    mean = as_probes(r, "mean")
+    out = {}
+    for p in r["profiles"].values():
+        m = mean[p["x"]]
+        rows = m["phase"] == float(p["phase"])
+        for comp in ("u", "v"):
+            a, b = np.array(p[comp], dtype=float), m[comp][rows]
+            ok = np.isfinite(a) & np.isfinite(b)
+            key = f"{comp}_phi{p['phase']}_x{p['x']:+.1f}"
+            if ok.any():
+                out[key] = max(out.get(key, 0.0), float(np.sqrt(np.mean((a[ok] - b[ok]) ** 2))))
+    return out
 
 
 def sph_probes(run_dir: Path, centre: float = 8.0) -> dict[float, dict[str, np.ndarray]]:
@@ -264,21 +317,21 @@ def run_name(r: dict) -> str:
 
 
 def report(runs: list[dict], sph_dir: Path | None, data_dir: Path) -> dict:
-    """Per station: every LBM run and the SPH run against the data (RMS in U_m), the floor that
-    the data's asymmetry sets for any symmetric flow, SPH against the finest LBM run, and the
-    coarsest LBM run against the finest."""
+    """Per station: every LBM run (its profiles averaged over the periods after the third) and the
+    SPH run against the data (RMS in U_m), the finest LBM run's last period alone, the estimate of
+    the floor that the data's asymmetry sets for a symmetric flow, SPH against the finest LBM
+    run, the coarsest LBM run against the finest, and how far any single period of the finest run
+    strays from its mean."""
     reference = load_dutsch(data_dir)
     floor = symmetric_floor(reference)
     out = {"lbm": {}, "stations": {}, "sph_run": str(sph_dir) if sph_dir else None}
     errors = {}
     for r in runs:
-        errors[run_name(r)] = profile_errors(as_probes(r), reference, 0.0, 1.0, 1.0)
+        errors[run_name(r)] = profile_errors(as_probes(r, "mean"), reference, 0.0, 1.0, 1.0)
         out["lbm"][run_name(r)] = {
             k: r[k] for k in ("cells_per_d", "box_cells", "u_lat", "omega", "periods", "steps", "wall_seconds", "mlups",
                               "cd_least_squares", "ci_least_squares", "cd_fourier", "ci_fourier", "periods_fitted",
-                              "mean_velocity_error_max")}
-    if sph_dir is not None and (sph_dir / "probes").is_dir():
-        errors["sph"] = profile_errors(sph_probes(sph_dir), reference, 0.0, 1.0, 1.0)
+                              "mean_velocity_error_max", "cx_acoustic_rms_per_period")}
     # the resolution ladder: the default u_lat, the longest run at each D
     ladder = {}
     for r in sorted(runs, key=lambda r: r["periods"]):
@@ -286,17 +339,23 @@ def report(runs: list[dict], sph_dir: Path | None, data_dir: Path) -> dict:
             ladder[r["cells_per_d"]] = r
     by_d = [ladder[d] for d in sorted(ladder)] or sorted(runs, key=lambda r: r["cells_per_d"])
     finest, coarsest = run_name(by_d[-1]), run_name(by_d[0])
+    errors[f"{finest}_last"] = profile_errors(as_probes(by_d[-1], "last"), reference, 0.0, 1.0, 1.0)
+    spread = profile_spread(by_d[-1])
+    if sph_dir is not None and (sph_dir / "probes").is_dir():
+        errors["sph"] = profile_errors(sph_probes(sph_dir), reference, 0.0, 1.0, 1.0)
     for key in sorted(errors[finest]):
         row = {name: e[key]["rms"] for name, e in errors.items() if key in e}
         row["symmetric_floor"] = floor.get(key)
+        row[f"{finest}_period_spread"] = spread.get(key)
         if "sph" in errors and key in errors["sph"]:
             row[f"sph_vs_{finest}"] = model_difference(errors["sph"], {key: errors[finest][key]}).get(key)
         if coarsest != finest:
             row[f"{coarsest}_vs_{finest}"] = model_difference(errors[coarsest], {key: errors[finest][key]}).get(key)
         out["stations"][key] = row
     out["below_0.1"] = {name: sum(e[k]["rms"] < 0.1 for k in e) for name, e in errors.items()}
+    out["finest"] = finest
     shown = {"SPH": errors["sph"]} if "sph" in errors else {}
-    shown[finest.replace("lbm_", "lbmpy ")] = errors[finest]
+    shown[finest.replace("lbm_", "lbmpy ") + ", mean of periods 4-10"] = errors[finest]
     plot_profiles(shown, HERE / "figures" / "lbm_profiles.png",
                   f"KC = 5, Re = 100: SPH-DFIB ({Path(sph_dir).name if sph_dir else 'none'}) and lbmpy "
                   f"({by_d[-1]['cells_per_d']} cells per D) against the data")
@@ -338,20 +397,25 @@ def plot_profiles(errors: dict[str, dict], path: Path, title: str) -> Path:
 
 def markdown(rep: dict) -> str:
     seen = {k for row in rep["stations"].values() for k in row}
-    first = ["symmetric_floor"] + list(rep["lbm"]) + ["sph"]
+    first = ["symmetric_floor"] + list(rep["lbm"]) + [f"{rep['finest']}_last", "sph"]
     names = [k for k in first if k in seen] + sorted(seen - set(first))
     lines = ["| station | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
     for key, row in rep["stations"].items():
         lines.append(f"| {key} | " + " | ".join(f"{row[n]:.3f}" if row.get(n) is not None else "" for n in names) + " |")
     lines.append("| stations below 0.1 | " + " | ".join(str(rep["below_0.1"].get(n, "")) for n in names) + " |")
     lines.append("")
-    lines.append("| run | steps | wall (s) | C_d LSQ | C_d Fourier | C_i LSQ | C_i Fourier | mean-velocity error |")
-    lines.append("|---|---|---|---|---|---|---|---|")
+    lines.append("| run | steps | wall (s) | C_d LSQ | C_d Fourier | C_i LSQ | C_i Fourier | mean-velocity error | "
+                 "C_x above 6 f_osc, RMS in periods 4 / last |")
+    lines.append("|---|---|---|---|---|---|---|---|---|")
     for key, r in rep["lbm"].items():
         lines.append(f"| {key} (D = {r['cells_per_d']} cells, u_lat {r['u_lat']:g}) | {r['steps']} | {r['wall_seconds']:.0f} | "
                      f"{r['cd_least_squares']:.3f} | {r['cd_fourier']:.3f} | {r['ci_least_squares']:.3f} | "
-                     f"{r['ci_fourier']:.3f} | {r['mean_velocity_error_max']:.2e} |")
+                     f"{r['ci_fourier']:.3f} | {r['mean_velocity_error_max']:.2e} | "
+                     f"{r['cx_acoustic_rms_per_period'][0]:.3f} / {r['cx_acoustic_rms_per_period'][-1]:.3f} |")
     return "\n".join(lines) + "\n"
+
+
+DEFAULT_RUNS = [(40, 10, 0.05), (80, 10, 0.05), (120, 10, 0.05), (40, 10, 0.025)]
 
 
 def parse_run(spec: str) -> tuple[int, int, float]:
@@ -375,20 +439,24 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--run", action="append", type=parse_run, dest="runs", metavar="D[:PERIODS[:U_LAT]]",
                     help="one lbmpy run: D cells per diameter, periods (default 10), U_m in lattice units "
-                         "(default 0.05, Ma = sqrt(3) u_lat); repeat for several (default: 40 and 80)")
+                         "(default 0.05, Ma = sqrt(3) u_lat); repeat for several (default: 40, 80 and 120, and 40 "
+                         "with u_lat = 0.025)")
     ap.add_argument("--cache", type=Path, default=HERE / "runs" / "lbm")
-    ap.add_argument("--sph-run", type=Path, default=HERE / "runs" / "d40",
-                    help="an SPH run directory of cases/dutsch_kc5_re100.toml to compare with the LBM profiles")
+    ap.add_argument("--sph-run", type=Path, default=None,
+                    help="an SPH run directory of cases/dutsch_kc5_re100.toml (compare.py's runs/d40) to compare "
+                         "with the LBM profiles")
     ap.add_argument("--data-dir", type=Path, default=ROOT.parent / "shared" / "data")
     args = ap.parse_args()
     if not (args.data_dir / "dutsch_1998").is_dir():
         raise SystemExit(f"error: no dutsch_1998/ in --data-dir {args.data_dir}: the reference profiles are needed")
     runs = []
-    for d, periods, u_lat in args.runs or [(40, 10, 0.05), (80, 10, 0.05)]:
+    for d, periods, u_lat in args.runs or DEFAULT_RUNS:
         r = cached_run(d, periods, args.cache, u_lat)
         print(json.dumps({k: v for k, v in r.items() if k not in ("t", "cx", "cy", "profiles")}), flush=True)
         runs.append(r)
-    rep = report(runs, args.sph_run if args.sph_run.is_dir() else None, args.data_dir)
+    if args.sph_run is not None and not (args.sph_run / "probes").is_dir():
+        raise SystemExit(f"error: --sph-run {args.sph_run} has no probes/ (an SPH run of the Dütsch case is needed)")
+    rep = report(runs, args.sph_run, args.data_dir)
     (HERE / "lbm_reference.json").write_text(json.dumps(rep, indent=2) + "\n")
     (HERE / "lbm_reference.md").write_text(markdown(rep))
     print(markdown(rep))

@@ -45,11 +45,17 @@ def reference_asymmetry(reference) -> dict[str, float]:
     the difference between a profile and its reflection measures the scatter of the measurement
     and its digitisation, in the same units (U_m) and on the same kind of interpolation as the
     SPH comparison. Evaluated at the reference points whose mirror lies inside the profile's
-    range; the keys are those of ``profile_errors``."""
+    range and not in a gap of the data (an interval more than three times the median spacing,
+    such as the cylinder itself, across which interpolation would mix the two sides); the keys
+    are those of ``profile_errors``."""
     result = {}
     for (comp, ph, x), (y, v) in reference.items():
         sign = 1.0 if comp == "u" else -1.0
         inside = (-y >= y.min()) & (-y <= y.max())
+        if len(y) > 2:
+            spacing = np.diff(y)
+            right = np.clip(np.searchsorted(y, -y), 1, len(y) - 1)
+            inside &= spacing[right - 1] <= 3.0 * np.median(spacing)
         if inside.sum() < 2:
             continue
         mirror = sign * np.interp(-y[inside], y, v)
@@ -58,15 +64,19 @@ def reference_asymmetry(reference) -> dict[str, float]:
 
 
 def symmetric_floor(reference) -> dict[str, float]:
-    """How close a flow symmetric about the line of motion can come to each reference profile.
+    """An estimate of how close a flow symmetric about the line of motion can come to each
+    reference profile: half the data's asymmetry.
 
     For a symmetric profile s (s(-y) = s(y) for u, -s(y) for v) and the data d, the differences
     at a point and at its mirror image add up to the data's own asymmetry, d(y) - sign d(-y) =
     (d(y) - s(y)) - sign (d(-y) - s(-y)); so the RMS error at the data points and the RMS error at
-    their mirror images sum to at least ``reference_asymmetry`` (the triangle inequality), and the
-    symmetrised data, the symmetric profile nearest to the data, are exactly half of it away from
-    them. Half the asymmetry is therefore the station error that a symmetric solution, however
-    accurate, should not expect to beat. Same keys as ``profile_errors``."""
+    their mirror images (against the interpolated data) sum to at least ``reference_asymmetry``
+    (the triangle inequality), and the symmetrised data are exactly half of it away from the data.
+    Where the data points come in exact mirror pairs, half the asymmetry is therefore a strict
+    floor of the station error for any symmetric profile. Measured points are never exact pairs,
+    and a symmetric profile wiggly enough to pass through every point can score anything, so for
+    real data it is an estimate of the error that a smooth symmetric solution should not expect to
+    beat, not a bound. Same keys as ``profile_errors``."""
     return {k: 0.5 * v for k, v in reference_asymmetry(reference).items()}
 
 
