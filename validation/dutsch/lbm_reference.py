@@ -108,7 +108,7 @@ def _velocity(step) -> np.ndarray:
 
 def _profile(vel: np.ndarray, solid: np.ndarray, x_cells: float, y_cells: np.ndarray) -> np.ndarray:
     """Bilinear interpolation of the cell-centred ``vel`` at (x_cells, y_cells) (cell units from the
-    box's corner); NaN where any of the four cells is solid."""
+    box's corner); NaN where any of the four cells with a weight is solid."""
     n = vel.shape[0]
     out = np.full((len(y_cells), 2), np.nan)
     fx = x_cells - 0.5
@@ -119,9 +119,11 @@ def _profile(vel: np.ndarray, solid: np.ndarray, x_cells: float, y_cells: np.nda
         j0 = int(math.floor(fy))
         wy = fy - j0
         idx = [(i0 % n, j0 % n), ((i0 + 1) % n, j0 % n), (i0 % n, (j0 + 1) % n), ((i0 + 1) % n, (j0 + 1) % n)]
-        if any(solid[i, j] for i, j in idx):
-            continue
         w = [(1 - wx) * (1 - wy), wx * (1 - wy), (1 - wx) * wy, wx * wy]
+        # a solid cell of zero weight does not count: a point on a row of cell centres would
+        # otherwise be empty on one side of the axis and not on the other
+        if any(solid[i, j] and wk > 0.0 for wk, (i, j) in zip(w, idx)):
+            continue
         out[k] = sum(wk * vel[i, j] for wk, (i, j) in zip(w, idx))
     return out
 
