@@ -136,3 +136,29 @@ def test_reference_asymmetry_skips_mirror_points_that_fall_in_a_gap_of_the_data(
     inside = (-y >= y.min()) & (-y <= y.max())
     mirror = np.interp(-y[inside], y, 2.0 - np.abs(y))
     assert np.abs((2.0 - np.abs(y[inside])) - mirror).max() > 0.01
+
+
+def test_run_profile_errors_finds_the_body_probes_and_centres_them_on_the_body(tmp_path, data_dir):
+    from pathlib import Path
+
+    from sphdfib.case import load_case
+    from sphdfib.post.dutsch import run_profile_errors
+
+    root = Path(__file__).resolve().parents[1]
+    case = load_case(root / "cases" / "dutsch_kc5_re100.toml")
+    ref = load_dutsch(data_dir)
+    (tmp_path / "probes").mkdir()
+    for name, spec in case.probes.items():
+        x = round(spec.start[0], 3)
+        rows = []
+        for ph in spec.phases:
+            # sampled at the data's own points (in the tank's frame, the cylinder's mean centre at
+            # y = 8) with the data's values, so that every station scores zero exactly
+            y = np.unique(np.concatenate([ref[(c, int(ph), x)][0] for c in "uv" if (c, int(ph), x) in ref]))
+            u, v = (np.interp(y, *ref[(c, int(ph), x)]) if (c, int(ph), x) in ref else np.zeros_like(y) for c in "uv")
+            rows += [f"17.5,{ph},{k},0.0,{8.0 + x},{float(8.0 + y[k])!r},{float(u[k])!r},{float(v[k])!r},0.0" for k in range(y.size)]
+        (tmp_path / "probes" / f"{name}.csv").write_text("t,phase,point,s,x,y,u,v,p\n" + "\n".join(rows) + "\n")
+    errors = run_profile_errors(case, tmp_path, ref)
+    assert set(errors) == {f"{c}_phi{ph}_x{x:+.1f}" for c, ph, x in ref}
+    assert max(e["rms"] for e in errors.values()) < 1e-12
+    assert run_profile_errors(case, tmp_path / "nothing", ref) is None

@@ -203,10 +203,7 @@ def lbm_station_errors() -> dict | None:
     if not path.exists():
         return None
     rep = json.loads(path.read_text())
-    ladder = [k for k, r in rep["lbm"].items() if r["u_lat"] == 0.05]
-    if not ladder:
-        return None
-    finest = max(ladder, key=lambda k: (rep["lbm"][k]["cells_per_d"], rep["lbm"][k]["periods"]))
+    finest = rep["finest"]
     r = rep["lbm"][finest]
     return {"name": f"{r['cells_per_d']} cells per D, {r['periods']} periods",
             "stations": {k: row[finest] for k, row in rep["stations"].items() if finest in row}}

@@ -56,7 +56,8 @@ from pathlib import Path
 import numpy as np
 
 from sphdfib.post.coefficients import morison_fourier, morison_least_squares, whole_cycles
-from sphdfib.post.dutsch import PHASES, STATIONS, load_dutsch, profile_errors, read_probe, symmetric_floor
+from sphdfib import open_run
+from sphdfib.post.dutsch import PHASES, STATIONS, load_dutsch, profile_errors, run_profile_errors, symmetric_floor
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
@@ -277,18 +278,6 @@ def profile_spread(r: dict) -> dict[str, float]:
     return out
 
 
-def sph_probes(run_dir: Path, centre: float = 8.0) -> dict[float, dict[str, np.ndarray]]:
-    """The SPH run's probe tables, with y relative to the cylinder's mean position."""
-    probes = {}
-    for x in STATIONS:
-        f = run_dir / "probes" / f"x{x:.1f}.csv"
-        if f.exists():
-            table = read_probe(f)
-            table["y"] = table["y"] - centre
-            probes[x] = table
-    return probes
-
-
 def model_difference(a: dict, b: dict) -> dict[str, float]:
     """RMS difference between two models' profiles at the reference points (the points the data
     comparison uses), per station, from two `profile_errors` results."""
@@ -318,12 +307,12 @@ def run_name(r: dict) -> str:
     return name
 
 
-def report(runs: list[dict], sph_dir: Path | None, data_dir: Path) -> dict:
+def report(runs: list[dict], sph_dir: Path | None, data_dir: Path) -> tuple[dict, dict]:
     """Per station: every LBM run (its profiles averaged over the periods after the third) and the
     SPH run against the data (RMS in U_m), the finest LBM run's last period alone, the estimate of
     the floor that the data's asymmetry sets for a symmetric flow, SPH against the finest LBM
     run, the coarsest LBM run against the finest, and how far any single period of the finest run
-    strays from its mean."""
+    strays from its mean. Also returns the profile errors of SPH and the finest run, for the figure."""
     reference = load_dutsch(data_dir)
     floor = symmetric_floor(reference)
     out = {"lbm": {}, "stations": {}, "sph_run": str(sph_dir) if sph_dir else None}
@@ -343,8 +332,11 @@ def report(runs: list[dict], sph_dir: Path | None, data_dir: Path) -> dict:
     finest, coarsest = run_name(by_d[-1]), run_name(by_d[0])
     errors[f"{finest}_last"] = profile_errors(as_probes(by_d[-1], "last"), reference, 0.0, 1.0, 1.0)
     spread = profile_spread(by_d[-1])
-    if sph_dir is not None and (sph_dir / "probes").is_dir():
-        errors["sph"] = profile_errors(sph_probes(sph_dir), reference, 0.0, 1.0, 1.0)
+    if sph_dir is not None:
+        sph = run_profile_errors(open_run(sph_dir).case, sph_dir, reference)
+        if sph is None:
+            raise SystemExit(f"error: {sph_dir} has no profile probes of the Dütsch case")
+        errors["sph"] = sph
     for key in sorted(errors[finest]):
         row = {name: e[key]["rms"] for name, e in errors.items() if key in e}
         row["symmetric_floor"] = floor.get(key)
@@ -358,10 +350,7 @@ def report(runs: list[dict], sph_dir: Path | None, data_dir: Path) -> dict:
     out["finest"] = finest
     shown = {"SPH": errors["sph"]} if "sph" in errors else {}
     shown[finest.replace("lbm_", "lbmpy ") + ", mean of periods 4-10"] = errors[finest]
-    plot_profiles(shown, HERE / "figures" / "lbm_profiles.png",
-                  f"KC = 5, Re = 100: SPH-DFIB ({Path(sph_dir).name if sph_dir else 'none'}) and lbmpy "
-                  f"({by_d[-1]['cells_per_d']} cells per D) against the data")
-    return out
+    return out, shown
 
 
 def plot_profiles(errors: dict[str, dict], path: Path, title: str) -> Path:
@@ -456,9 +445,11 @@ def main() -> None:
         r = cached_run(d, periods, args.cache, u_lat)
         print(json.dumps({k: v for k, v in r.items() if k not in ("t", "cx", "cy", "profiles")}), flush=True)
         runs.append(r)
-    if args.sph_run is not None and not (args.sph_run / "probes").is_dir():
-        raise SystemExit(f"error: --sph-run {args.sph_run} has no probes/ (an SPH run of the Dütsch case is needed)")
-    rep = report(runs, args.sph_run, args.data_dir)
+    rep, shown = report(runs, args.sph_run, args.data_dir)
+    finest = rep["lbm"][rep["finest"]]
+    plot_profiles(shown, HERE / "figures" / "lbm_profiles.png",
+                  f"KC = 5, Re = 100: SPH-DFIB ({args.sph_run.name if args.sph_run else 'none'}) and lbmpy "
+                  f"({finest['cells_per_d']} cells per D) against the data")
     (HERE / "lbm_reference.json").write_text(json.dumps(rep, indent=2) + "\n")
     (HERE / "lbm_reference.md").write_text(markdown(rep))
     print(markdown(rep))

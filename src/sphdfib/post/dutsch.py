@@ -86,6 +86,24 @@ def read_probe(path: Path) -> dict[str, np.ndarray]:
     return {k: np.asarray(data[k]) for k in data.dtype.names}
 
 
+def run_profile_errors(case, run_path: Path, reference) -> dict | None:
+    """``profile_errors`` of a run's body-following probes (probes/<name>.csv of the probes with a
+    ``body``), keyed by their station x/D, about that body's mean centre in its D and U_m; None
+    when the run has no such probe samples."""
+    probes = {}
+    body_name = None
+    for name, spec in case.probes.items():
+        path = Path(run_path) / "probes" / f"{name}.csv"
+        if spec.body is not None and path.is_file():
+            body_name = spec.body
+            probes[round(spec.start[0], 3)] = read_probe(path)
+    if not probes:
+        return None
+    body = case.bodies[body_name]
+    um = body.motion.max_velocity or case.fluid.reference_velocity
+    return profile_errors(probes, reference, body.centre[1], body.diameter, um)
+
+
 def profile_errors(probes: dict[float, dict[str, np.ndarray]], reference, centre_y: float, diameter: float,
                    velocity: float) -> dict:
     """RMS error per (component, phase, station) of the last sampled period of each probe.

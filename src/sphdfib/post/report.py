@@ -504,19 +504,10 @@ def _validate_dutsch(ctx: _Context) -> None:
     except FileNotFoundError as exc:
         ctx.notes.append(f"dutsch1998: {exc}")
         return
-    probes = {}
-    body_name = None
-    for name, spec in case.probes.items():
-        path = ctx.run.path / "probes" / f"{name}.csv"
-        if spec.body is not None and path.is_file():
-            body_name = spec.body
-            probes[round(spec.start[0], 3)] = dutsch.read_probe(path)
-    if not probes:
+    errors = dutsch.run_profile_errors(case, ctx.run.path, reference)
+    if errors is None:
         ctx.notes.append("dutsch1998: no probe samples (probes along x/D = -0.6, 0, 0.6, 1.2 with phases)")
         return
-    body = case.bodies[body_name]
-    um = body.motion.max_velocity or case.fluid.reference_velocity
-    errors = dutsch.profile_errors(probes, reference, body.centre[1], body.diameter, um)
     for key, e in errors.items():
         ctx.metrics[f"profile_{key}"] = _metric(e["rms"], dutsch.TOLERANCE,
                                                 f"RMS of {e['component']}/U_m at phase {e['phase']} deg, x/D = "
