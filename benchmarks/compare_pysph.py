@@ -13,7 +13,10 @@ For each lattice size the script runs, alternately and ``--repeat`` times each,
   with NUMBA_NUM_THREADS threads,
 
 and prints particle-steps per second of each (best of the repeats: the least disturbed run) and
-their ratio. Both count the N^2 fluid particles only: PySPH's periodic ghosts are overhead of its
+their ratio. ``--set KEY=VALUE`` changes sphdfib's case: ``--set numerics.shifting=0`` runs it
+without the delta+-SPH particle shifting that is on by default and that PySPH's wcsph scheme does
+not have (sphdfib keeps its other extra terms: the renormalised velocity gradient and the
+viscous truncation correction). Both count the N^2 fluid particles only: PySPH's periodic ghosts are overhead of its
 method, as sphdfib's minimum-image search is of ours. PySPH's time is its own "Run took"
 (integration only, after its kernel compilation); sphdfib's excludes the first step (the numba
 cache load). Both codes run in double precision on the CPU.
@@ -40,7 +43,7 @@ SPHDFIB_RUN = textwrap.dedent("""
     from sphdfib.simulation import Simulation
     nx, steps, hdx = int(sys.argv[1]), int(sys.argv[2]), float(sys.argv[3])
     case = load_case(sys.argv[4], [f"numerics.spacing={1.0 / nx!r}", f"numerics.h_over_dx={hdx}",
-                                   "time.end=1000.0"])
+                                   "time.end=1000.0", *sys.argv[5:]])
     sim = Simulation(case)
     sim.advance()
     t0 = time.perf_counter()
@@ -51,10 +54,10 @@ SPHDFIB_RUN = textwrap.dedent("""
 """)
 
 
-def run_sphdfib(nx: int, steps: int, hdx: float, threads: int) -> dict:
+def run_sphdfib(nx: int, steps: int, hdx: float, threads: int, sets: tuple[str, ...] = ()) -> dict:
     env = dict(os.environ, NUMBA_NUM_THREADS=str(threads))
     out = subprocess.run([sys.executable, "-c", SPHDFIB_RUN, str(nx), str(steps), str(hdx),
-                          str(ROOT / "cases" / "taylor_green.toml")],
+                          str(ROOT / "cases" / "taylor_green.toml"), *sets],
                          env=env, capture_output=True, text=True, check=True)
     r = json.loads(out.stdout.strip().splitlines()[-1])
     return {"particles": r["particles"], "wall": r["wall"], "rate": r["particles"] * steps / r["wall"]}
@@ -84,6 +87,8 @@ def main() -> None:
     ap.add_argument("--hdx", type=float, default=1.5)
     ap.add_argument("--threads", type=int, default=os.cpu_count())
     ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                    help="a change to sphdfib's Taylor-Green case, as for `sphdfib run --set` (repeatable)")
     ap.add_argument("--json", type=Path, help="also write the results here")
     args = ap.parse_args()
     if shutil.which(args.pysph) is None and not Path(args.pysph).is_file():
@@ -92,14 +97,15 @@ def main() -> None:
     if os.sep in args.pysph:  # PySPH runs in a scratch folder: a relative path must not be read from there
         args.pysph = str(Path(args.pysph).resolve())
     rows = []
-    print(f"# Taylor-Green, h/dx = {args.hdx}, {args.steps} steps, {args.threads} threads, best of {args.repeat}")
+    print(f"# Taylor-Green, h/dx = {args.hdx}, {args.steps} steps, {args.threads} threads, best of {args.repeat}"
+          + (f"; sphdfib with {' '.join(args.sets)}" if args.sets else ""))
     for nx in args.nx:
         runs = {"sphdfib": [], "pysph": []}
         for _ in range(args.repeat):  # alternate, so a slow spell of the machine hits both
-            runs["sphdfib"].append(run_sphdfib(nx, args.steps, args.hdx, args.threads))
+            runs["sphdfib"].append(run_sphdfib(nx, args.steps, args.hdx, args.threads, tuple(args.sets)))
             runs["pysph"].append(run_pysph(args.pysph, nx, args.steps, args.hdx, args.threads))
         best = {k: max(v, key=lambda r: r["rate"]) for k, v in runs.items()}
-        row = {"nx": nx, "particles": nx * nx, "steps": args.steps, "threads": args.threads,
+        row = {"nx": nx, "particles": nx * nx, "steps": args.steps, "threads": args.threads, "sphdfib_set": args.sets,
                "sphdfib_rate": best["sphdfib"]["rate"], "pysph_rate": best["pysph"]["rate"],
                "pysph_with_ghosts": best["pysph"]["with_ghosts"],
                "ratio": best["sphdfib"]["rate"] / best["pysph"]["rate"],

@@ -266,3 +266,48 @@ def test_ill_conditioned_renormalisation_falls_back_to_plain_gradient(lattice):
     lat.passes()
     assert np.all(np.isfinite(ps.grad_rho_x)) and np.all(np.isfinite(ps.grad_rho_y))
     assert np.all(np.isfinite(ps.ax)) and np.all(np.isfinite(ps.density_rate))
+
+
+def test_pass1_without_shifting_gives_the_same_gradients(lattice):
+    """Pass 1 runs one of two pair loops, with or without the shifting's terms. The renormalised
+    gradients must not depend on which loop made them, the loop without must write no shift and
+    no flag, and with shifting the flags of the previous step must steer the shift near them only
+    (the flags are found at the block's edges and fed back as the previous step's)."""
+    lat = lattice(n=20, dx=0.1, h_over_dx=2.0)
+    ps = lat.ps
+    rng = np.random.default_rng(7)
+    ps.x += rng.uniform(-0.2, 0.2, ps.n) * lat.dx
+    ps.y += rng.uniform(-0.2, 0.2, ps.n) * lat.dx
+    ps.sort_by_cell(lat.grid)
+    ps.rho[:] = 1.0 + 0.01 * np.sin(3.0 * ps.x) * np.cos(2.0 * ps.y)
+    ps.mass[:] = lat.dx**2 * ps.rho
+    ps.u[:] = np.sin(2.0 * ps.y)
+    ps.v[:] = np.cos(3.0 * ps.x)
+    fields = ("grad_rho_x", "grad_rho_y", "visc_corr_x", "visc_corr_y")
+
+    lat.passes(shift_coef=0.0)
+    plain = {f: getattr(ps, f).copy() for f in fields}
+    assert not ps.shift_x.any() and not ps.shift_y.any() and not ps.surface_next.any()
+    assert np.abs(plain["visc_corr_x"]).max() > 1e-3  # the comparison below is not of zeros
+
+    lat.passes(shift_coef=0.01)  # no flag set yet
+    for f in fields:
+        np.testing.assert_allclose(getattr(ps, f), plain[f], rtol=1e-12, atol=1e-14)
+    free = (ps.shift_x.copy(), ps.shift_y.copy())
+    flags = ps.surface_next.copy()
+    assert np.abs(free[0]).max() > 0.0
+    edge = np.minimum.reduce([ps.x, ps.y, lat.L - ps.x, lat.L - ps.y])
+    assert flags[edge < lat.dx].all() and not flags[edge > 3.0 * lat.h].any()
+
+    ps.surface[:] = flags
+    lat.passes(shift_coef=0.01)  # flags set: near them the shift is projected on the surface
+    for f in fields:
+        np.testing.assert_allclose(getattr(ps, f), plain[f], rtol=1e-12, atol=1e-14)
+    flagged = flags.astype(bool)
+    d_to_flag = np.array([np.min(np.hypot(ps.x[flagged] - xi, ps.y[flagged] - yi)) for xi, yi in zip(ps.x, ps.y)])
+    far = d_to_flag > 2.0 * lat.h
+    near = (d_to_flag < 2.0 * lat.h) & ~flagged
+    moved = np.hypot(ps.shift_x - free[0], ps.shift_y - free[1])
+    assert far.any() and near.any()
+    np.testing.assert_allclose(ps.shift_x[far], free[0][far], rtol=1e-12, atol=1e-18)
+    assert (moved[near] > 1e-6 * np.abs(free[0]).max()).mean() > 0.5

@@ -10,8 +10,8 @@ With grad_i W_ij = F(r) (x_i - x_j) the matrix sum is -F V_j r_ij (x) r_ij: symm
 truncated (det M below ``DET_MIN``: isolated or splashing particles) L falls back to I, the plain
 gradient, as PySPH does (pysph/sph/wc/kernel_correction.py).
 
-Pass 1 also gathers the particle-shifting displacement of the delta+-SPH model (Sun, Colagrossi,
-Marrone, Antuono & Zhang 2017, CMAME 315, 25, eq. 11):
+With shifting on (numerics.shifting > 0), pass 1 also gathers the particle-shifting displacement
+of the delta+-SPH model (Sun, Colagrossi, Marrone, Antuono & Zhang 2017, CMAME 315, 25, eq. 11):
 
     dr_i = -C_shift Ma (2h)^2 sum_j [1 + R (W_ij/W(dx))^n] grad_i W_ij V_j,   R = 0.2, n = 4
 
@@ -53,6 +53,60 @@ def invert_renormalisation(mxx, mxy, myy):
     return myy * inv, -mxy * inv, mxx * inv
 
 
+@njit(cache=True, inline="always")
+def renormalisation_pair_sums(xi, yi, ui, vi, rhoi, m, bx, by, bu, bv, brho, bvol, bsurf,
+                              inv_h, alpha, inv_w_dx, support, shifting):
+    """The pair sums of pass 1 for particle i over the m candidates in the buffer rows:
+    M (mxx, mxy, myy), the density-difference sum, the raw velocity gradient and S, and with
+    ``shifting`` the shifting's tensile sum (cx, cy) and the count of surface particles of the
+    previous step within the support (returned as zero without). Called with a literal flag, so
+    that each call site is a loop of its own: without the shifting, W_ij and three of the
+    fourteen sums (which do not fit the 16 vector registers) drop out of the loop."""
+    mxx = 0.0
+    mxy = 0.0
+    myy = 0.0
+    drx = 0.0
+    dry = 0.0
+    gxx = 0.0
+    gxy = 0.0
+    gyx = 0.0
+    gyy = 0.0
+    sx = 0.0
+    sy = 0.0
+    cx = 0.0
+    cy = 0.0
+    near = 0.0  # > 0: a surface particle within the support
+    for q in range(m):
+        dx = xi - bx[q]  # the minimum image: the buffer holds the nearest images
+        dy = yi - by[q]
+        rr = np.sqrt(dx * dx + dy * dy)
+        fv = wendland_c2_f(rr, inv_h, alpha) * bvol[q]
+        gwx = fv * dx  # V_j grad_i W_ij
+        gwy = fv * dy
+        mxx -= gwx * dx
+        mxy -= gwx * dy
+        myy -= gwy * dy
+        drho = brho[q] - rhoi
+        drx += drho * gwx
+        dry += drho * gwy
+        du = bu[q] - ui
+        dv = bv[q] - vi
+        gxx += du * gwx
+        gxy += du * gwy
+        gyx += dv * gwx
+        gyy += dv * gwy
+        sx += gwx
+        sy += gwy
+        if shifting:
+            wr = wendland_c2(rr, inv_h, alpha) * inv_w_dx
+            wr2 = wr * wr
+            tensile = SHIFT_R * wr2 * wr2
+            cx += tensile * gwx
+            cy += tensile * gwy
+            near += bsurf[q] * (rr < support)
+    return mxx, mxy, myy, drx, dry, gxx, gxy, gyx, gyy, sx, sy, cx, cy, near
+
+
 @share_kernel(fastmath=True)
 def renormalisation_cells(
     k0, k1, share,
@@ -68,7 +122,9 @@ def renormalisation_cells(
     shifting displacement of fluid particles (``shift_coef`` = C_shift Ma (2h)^2; 0 disables it;
     ``inv_w_dx`` = 1/W(dx)). ``surface`` holds the free-surface flags of the previous step (read),
     ``surface_next`` receives this step's (written): two buffers, so no thread reads what another
-    writes. Runs over the ``n_occupied`` cells in ``occupied``, the share k0..k1-1 of them
+    writes. Without shifting the flags are not needed (they only steer the shift): they are
+    neither read nor found, and are written as zero. Runs over the
+    ``n_occupied`` cells in ``occupied``, the share k0..k1-1 of them
     (shares.over_shares), with row ``share`` of the candidate buffer ``candidates``
     (neighbours.py). Writes ``trims[k]``, the candidates out of reach at the ends of cell k's
     stencil ranges (neighbours.cell_trims), before copying the rest: passes 2
@@ -77,6 +133,7 @@ def renormalisation_cells(
     px_on, py_on, _, _ = periodic_factors(period_x, period_y)
     support = 2.0 / inv_h
     reach2 = REACH_MARGIN * support * support
+    shifting = shift_coef != 0.0
     for k in range(k0, k1):
         c = occupied[k]
         bx = candidates[share, 0]
@@ -101,55 +158,21 @@ def renormalisation_cells(
                 bv[slot] = v_visc[j]
                 brho[slot] = rho[j]
                 bvol[slot] = vol[j]
-                bsurf[slot] = surface[j]
+            if shifting:
+                for j in range(lo, hi):
+                    bsurf[off + j] = surface[j]
             m += np.int64(hi - lo)
         for i in range(cell_start[c], cell_start[c + 1]):
             xi = x[i]
             yi = y[i]
-            ui = u_visc[i]
-            vi = v_visc[i]
             rhoi = rho[i]
-            mxx = 0.0
-            mxy = 0.0
-            myy = 0.0
-            drx = 0.0
-            dry = 0.0
-            gxx = 0.0
-            gxy = 0.0
-            gyx = 0.0
-            gyy = 0.0
-            sx = 0.0
-            sy = 0.0
-            cx = 0.0
-            cy = 0.0
-            near = 0.0  # > 0: a surface particle within the support
-            for q in range(m):
-                dx = xi - bx[q]  # the minimum image: the buffer holds the nearest images
-                dy = yi - by[q]
-                rr = np.sqrt(dx * dx + dy * dy)
-                fv = wendland_c2_f(rr, inv_h, alpha) * bvol[q]
-                wr = wendland_c2(rr, inv_h, alpha) * inv_w_dx
-                wr2 = wr * wr
-                tensile = SHIFT_R * wr2 * wr2
-                gwx = fv * dx  # V_j grad_i W_ij
-                gwy = fv * dy
-                mxx -= gwx * dx
-                mxy -= gwx * dy
-                myy -= gwy * dy
-                drho = brho[q] - rhoi
-                drx += drho * gwx
-                dry += drho * gwy
-                du = bu[q] - ui
-                dv = bv[q] - vi
-                gxx += du * gwx
-                gxy += du * gwy
-                gyx += dv * gwx
-                gyy += dv * gwy
-                sx += gwx
-                sy += gwy
-                cx += tensile * gwx
-                cy += tensile * gwy
-                near += bsurf[q] * (rr < support)
+            if shifting:
+                sums = renormalisation_pair_sums(xi, yi, u_visc[i], v_visc[i], rhoi, m, bx, by, bu, bv, brho, bvol,
+                                                 bsurf, inv_h, alpha, inv_w_dx, support, True)
+            else:
+                sums = renormalisation_pair_sums(xi, yi, u_visc[i], v_visc[i], rhoi, m, bx, by, bu, bv, brho, bvol,
+                                                 bsurf, inv_h, alpha, inv_w_dx, support, False)
+            mxx, mxy, myy, drx, dry, gxx, gxy, gyx, gyy, sx, sy, cx, cy, near = sums
             lxx, lxy, lyy = invert_renormalisation(mxx, mxy, myy)
             if renormalise_density:
                 grad_rho_x[i] = lxx * drx + lxy * dry
@@ -164,6 +187,11 @@ def renormalisation_cells(
             glyy = gyx * lxy + gyy * lyy
             visc_corr_x[i] = -2.0 * c_corr * (glxx * sx + glxy * sy)
             visc_corr_y[i] = -2.0 * c_corr * (glyx * sx + glyy * sy)
+            if not shifting:
+                surface_next[i] = 0
+                shift_x[i] = 0.0
+                shift_y[i] = 0.0
+                continue
             # smallest eigenvalue of the symmetric M: full support when >= LAMBDA_FULL_SUPPORT
             half_tr = 0.5 * (mxx + myy)
             lam = half_tr - np.sqrt(max(0.0, 0.25 * (mxx - myy) ** 2 + mxy * mxy))
