@@ -285,19 +285,20 @@ def test_pass1_without_shifting_gives_the_same_gradients(lattice):
     ps.v[:] = np.cos(3.0 * ps.x)
     fields = ("grad_rho_x", "grad_rho_y", "visc_corr_x", "visc_corr_y")
 
-    lat.passes(shift_coef=0.0)
+    lat.passes(shift_coef=0.01)  # no flag set yet: shifts everywhere, flags found at the edges
+    with_shift = {f: getattr(ps, f).copy() for f in fields}
+    free = (ps.shift_x.copy(), ps.shift_y.copy())
+    flags = ps.surface_next.copy()
+    assert np.abs(free[0]).max() > 0.0 and np.abs(free[1]).max() > 0.0
+    edge = np.minimum.reduce([ps.x, ps.y, lat.L - ps.x, lat.L - ps.y])
+    assert flags[edge < lat.dx].all() and not flags[edge > 3.0 * lat.h].any()
+
+    lat.passes(shift_coef=0.0)  # over the shifts and flags just written: they must be cleared
     plain = {f: getattr(ps, f).copy() for f in fields}
     assert not ps.shift_x.any() and not ps.shift_y.any() and not ps.surface_next.any()
     assert np.abs(plain["visc_corr_x"]).max() > 1e-3  # the comparison below is not of zeros
-
-    lat.passes(shift_coef=0.01)  # no flag set yet
     for f in fields:
-        np.testing.assert_allclose(getattr(ps, f), plain[f], rtol=1e-12, atol=1e-14)
-    free = (ps.shift_x.copy(), ps.shift_y.copy())
-    flags = ps.surface_next.copy()
-    assert np.abs(free[0]).max() > 0.0
-    edge = np.minimum.reduce([ps.x, ps.y, lat.L - ps.x, lat.L - ps.y])
-    assert flags[edge < lat.dx].all() and not flags[edge > 3.0 * lat.h].any()
+        np.testing.assert_allclose(with_shift[f], plain[f], rtol=1e-12, atol=1e-14)
 
     ps.surface[:] = flags
     lat.passes(shift_coef=0.01)  # flags set: near them the shift is projected on the surface
@@ -310,4 +311,5 @@ def test_pass1_without_shifting_gives_the_same_gradients(lattice):
     moved = np.hypot(ps.shift_x - free[0], ps.shift_y - free[1])
     assert far.any() and near.any()
     np.testing.assert_allclose(ps.shift_x[far], free[0][far], rtol=1e-12, atol=1e-18)
+    np.testing.assert_allclose(ps.shift_y[far], free[1][far], rtol=1e-12, atol=1e-18)
     assert (moved[near] > 1e-6 * np.abs(free[0]).max()).mean() > 0.5

@@ -179,6 +179,7 @@ def used_kernels(case: Case) -> tuple[list[dict], dict[str, float]]:
         sim = Simulation(coarse_copy(case), precompile=False)  # record what the step compiles itself
         while not sim.finished:
             sim.advance()
+        sim.diagnostics()  # the time series' row, which a run writes from its first step on
     entries = [{"kernel": name, "signature": repr(sig)}
                for name, d in sorted(_dispatchers().items()) for sig in d.signatures
                if "Literal" not in repr(sig)]

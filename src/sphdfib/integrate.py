@@ -101,17 +101,31 @@ update_density_and_drift = on_shares(update_density_and_drift_particles, "update
 def fluid_extremes(u, v, ax, ay, rho, kind):
     """max |u|, max |a| and max |rho - 1| over fluid particles (for dt and diagnostics).
 
-    Serial: it costs 0.3 % of the step, and a parallel reduction adds 0.6 s to the first compile.
+    Serial and every step. The maxima are taken of |u|^2 and |a|^2, each particle's term
+    selected rather than branched on, and the square roots once at the end (the same numbers:
+    the square root is correctly rounded and monotone), so that the loop vectorises: 0.53 ms
+    instead of 2.47 ms (which was 1.5 % of the step) for the 419,897 particles of the Dütsch case.
     """
-    umax = 0.0
-    amax = 0.0
+    u2 = 0.0
+    a2 = 0.0
     drho = 0.0
     for i in range(u.shape[0]):
+        fluid = kind[i] == FLUID
+        u2 = max(u2, u[i] * u[i] + v[i] * v[i] if fluid else 0.0)
+        a2 = max(a2, ax[i] * ax[i] + ay[i] * ay[i] if fluid else 0.0)
+        drho = max(drho, abs(rho[i] - 1.0) if fluid else 0.0)
+    return math.sqrt(u2), math.sqrt(a2), drho
+
+
+@njit(cache=True)
+def fluid_kinetic_energy(mass, u, v, kind):
+    """1/2 sum m |u|^2 over fluid particles, summed in particle order (a diagnostic of the time
+    series; numpy's masked form copied three arrays of the particle count to get it)."""
+    ke = 0.0
+    for i in range(mass.shape[0]):
         if kind[i] == FLUID:
-            umax = max(umax, math.sqrt(u[i] * u[i] + v[i] * v[i]))
-            amax = max(amax, math.sqrt(ax[i] * ax[i] + ay[i] * ay[i]))
-            drho = max(drho, abs(rho[i] - 1.0))
-    return umax, amax, drho
+            ke += mass[i] * (u[i] * u[i] + v[i] * v[i])
+    return 0.5 * ke
 
 
 @njit(cache=True)
@@ -143,11 +157,27 @@ def continuity_velocity(kind, u, v, u_visc, v_visc, u_mirror, v_mirror, use_mirr
             v_visc[i] = v_mirror[i]
 
 
+#: particles per block of first_escaped_fluid's scan
+ESCAPE_BLOCK = 4096
+
+
 @njit(cache=True)
 def first_escaped_fluid(x, y, kind, xlo, xhi, ylo, yhi):
     """Index of the first fluid particle outside [xlo, xhi] x [ylo, yhi] or at a non-finite
-    position, or -1 (a serial scan, without fastmath, so that NaN compares as it should)."""
-    for i in range(x.shape[0]):
-        if kind[i] == FLUID and not (xlo <= x[i] <= xhi and ylo <= y[i] <= yhi):
-            return i
+    position, or -1 (without fastmath, so that NaN compares as it should: false).
+
+    Every step, so each block of ``ESCAPE_BLOCK`` particles is first tested without branches, a
+    loop that vectorises, and searched particle by particle only when one of its particles is
+    out: 0.18 ms instead of 0.60 ms for the Dütsch case's 419,897 particles."""
+    n = x.shape[0]
+    for b0 in range(0, n, ESCAPE_BLOCK):
+        b1 = min(b0 + ESCAPE_BLOCK, n)
+        out = False
+        for i in range(b0, b1):
+            inside = (xlo <= x[i]) & (x[i] <= xhi) & (ylo <= y[i]) & (y[i] <= yhi)
+            out |= (kind[i] == FLUID) & (inside ^ True)
+        if out:
+            for i in range(b0, b1):
+                if kind[i] == FLUID and not (xlo <= x[i] <= xhi and ylo <= y[i] <= yhi):
+                    return i
     return -1

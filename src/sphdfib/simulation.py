@@ -18,7 +18,7 @@ import numpy as np
 from .case import Case
 from .dfib import load_columns, load_row
 from .geometry import build_bodies, build_particles
-from .integrate import first_escaped_fluid, fluid_extremes
+from .integrate import first_escaped_fluid, fluid_extremes, fluid_kinetic_energy
 from .particles import FLUID, ParticleSet
 from .scheme import DeltaSPHScheme
 
@@ -261,9 +261,8 @@ class Simulation:
     def diagnostics(self) -> dict[str, float]:
         """Step, time and the fluid diagnostics of the run-directory contract."""
         ps = self.ps
-        fluid = ps.kind == FLUID
         umax, _, drho = fluid_extremes(ps.u, ps.v, ps.ax, ps.ay, ps.rho, ps.kind)
-        ke = 0.5 * float(np.sum(ps.mass[fluid] * (ps.u[fluid] ** 2 + ps.v[fluid] ** 2)))
+        ke = fluid_kinetic_energy(ps.mass, ps.u, ps.v, ps.kind)
         row = {"step": self.step, "t": self.t, "dt": self.dt, "max_speed": umax,
                "density_error": drho, "kinetic_energy": ke}
         row.update(load_row(self.scheme.bodies, self.scheme.loads))

@@ -54,6 +54,16 @@ def invert_renormalisation(mxx, mxy, myy):
 
 
 @njit(cache=True, inline="always")
+def shifting_tensile_pair(rr, gwx, gwy, inv_h, alpha, inv_w_dx):
+    """The anti-clustering part of a pair's shifting term, R (W_ij/W(dx))^4 V_j grad_i W_ij
+    (Sun et al. 2017, eq. 11), from V_j grad_i W_ij = (gwx, gwy)."""
+    wr = wendland_c2(rr, inv_h, alpha) * inv_w_dx
+    wr2 = wr * wr
+    tensile = SHIFT_R * wr2 * wr2
+    return tensile * gwx, tensile * gwy
+
+
+@njit(cache=True, inline="always")
 def renormalisation_pair_sums(xi, yi, ui, vi, rhoi, m, bx, by, bu, bv, brho, bvol, bsurf,
                               inv_h, alpha, inv_w_dx, support, shifting):
     """The pair sums of pass 1 for particle i over the m candidates in the buffer rows:
@@ -98,11 +108,9 @@ def renormalisation_pair_sums(xi, yi, ui, vi, rhoi, m, bx, by, bu, bv, brho, bvo
         sx += gwx
         sy += gwy
         if shifting:
-            wr = wendland_c2(rr, inv_h, alpha) * inv_w_dx
-            wr2 = wr * wr
-            tensile = SHIFT_R * wr2 * wr2
-            cx += tensile * gwx
-            cy += tensile * gwy
+            tx, ty = shifting_tensile_pair(rr, gwx, gwy, inv_h, alpha, inv_w_dx)
+            cx += tx
+            cy += ty
             near += bsurf[q] * (rr < support)
     return mxx, mxy, myy, drx, dry, gxx, gxy, gyx, gyy, sx, sy, cx, cy, near
 
@@ -166,6 +174,7 @@ def renormalisation_cells(
             xi = x[i]
             yi = y[i]
             rhoi = rho[i]
+            # two calls with a literal flag, not one with ``shifting``: each is its own loop
             if shifting:
                 sums = renormalisation_pair_sums(xi, yi, u_visc[i], v_visc[i], rhoi, m, bx, by, bu, bv, brho, bvol,
                                                  bsurf, inv_h, alpha, inv_w_dx, support, True)
