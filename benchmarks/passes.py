@@ -18,39 +18,16 @@ import time
 from pathlib import Path
 
 from sphdfib.case import load_case
-from sphdfib.physics.rates import continuity_pass, momentum_pass
-from sphdfib.physics.renormalise import renormalisation_pass
 from sphdfib.simulation import Simulation
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def pass_calls(sim: Simulation) -> dict:
-    """The three pair passes of ``sim``'s step as argument-free calls, with the arguments the
-    scheme gives them (scheme.py)."""
-    s, ps, g = sim.scheme, sim.ps, sim.scheme.grid
-
-    def pass1():
-        renormalisation_pass(
-            ps.x, ps.y, ps.u_visc, ps.v_visc, ps.rho, ps.vol, ps.cell_start, ps.occupied, ps.n_occupied,
-            ps.trims, ps.candidates, g.ncx, g.ncy, g.period_x, g.period_y, s.inv_h, s.alpha, s.c_corr,
-            s.renormalise_density, s.shift_coef, s.inv_w_dx, ps.kind, ps.surface, ps.surface_next,
-            ps.grad_rho_x, ps.grad_rho_y, ps.visc_corr_x, ps.visc_corr_y, ps.shift_x, ps.shift_y)
-
-    def pass2():
-        momentum_pass(
-            ps.x, ps.y, ps.u_visc, ps.v_visc, ps.rho, ps.mass, ps.vol, ps.pterm, ps.grad_rho_x, ps.grad_rho_y,
-            ps.visc_corr_x, ps.visc_corr_y, ps.cell_start, ps.occupied, ps.n_occupied, ps.trims, ps.candidates,
-            g.ncx, g.ncy, g.period_x, g.period_y, s.inv_h, s.alpha, s.delta_h_c0, s.hydro_coef[0],
-            s.hydro_coef[1], s.nu, s.accel[0], s.accel[1], ps.kind, not s.adami_walls,
-            ps.density_rate, ps.ax, ps.ay)
-
-    def pass3():
-        continuity_pass(
-            ps.x, ps.y, ps.u, ps.v, ps.mass, ps.cell_start, ps.occupied, ps.n_occupied, ps.trims, ps.candidates,
-            g.ncx, g.ncy, g.period_x, g.period_y, s.inv_h, s.alpha, ps.density_rate, ps.density_rate)
-
-    return {"pass1": pass1, "pass2": pass2, "pass3": pass3}
+    """The three pair passes of ``sim``'s step as argument-free calls, as the scheme makes them."""
+    scheme, ps = sim.scheme, sim.ps
+    return {"pass1": lambda: scheme.renormalise(ps), "pass2": lambda: scheme.momentum(ps),
+            "pass3": lambda: scheme.continuity(ps, ps.u, ps.v)}
 
 
 def main() -> None:

@@ -140,6 +140,17 @@ class DeltaSPHScheme:
         self.update_pressure(ps)
         if timer.enabled:
             t0 = timer.mark("eos", t0)
+        self.renormalise(ps)
+        if timer.enabled:
+            t0 = timer.mark("pass1", t0)
+        self.momentum(ps)
+        if timer.enabled:
+            timer.mark("pass2", t0)
+
+    def renormalise(self, ps: ParticleSet) -> None:
+        """Pass 1 (physics/renormalise.py): <grad rho>^L, the viscous correction and the shift,
+        from the walls' u_visc; this step's free-surface flags become the previous step's."""
+        g = self.grid
         renormalisation_pass(
             ps.x, ps.y, ps.u_visc, ps.v_visc, ps.rho, ps.vol, ps.cell_start, ps.occupied, ps.n_occupied,
             ps.trims, ps.candidates, g.ncx, g.ncy, g.period_x, g.period_y, self.inv_h, self.alpha, self.c_corr, self.renormalise_density,
@@ -147,8 +158,11 @@ class DeltaSPHScheme:
             ps.grad_rho_x, ps.grad_rho_y, ps.visc_corr_x, ps.visc_corr_y, ps.shift_x, ps.shift_y,
         )
         ps.surface, ps.surface_next = ps.surface_next, ps.surface
-        if timer.enabled:
-            t0 = timer.mark("pass1", t0)
+
+    def momentum(self, ps: ParticleSet) -> None:
+        """Pass 2 (physics/rates.py): the acceleration without forcing into (ax, ay) and the density
+        diffusion into density_rate."""
+        g = self.grid
         momentum_pass(
             ps.x, ps.y, ps.u_visc, ps.v_visc, ps.rho, ps.mass, ps.vol, ps.pterm, ps.grad_rho_x, ps.grad_rho_y,
             ps.visc_corr_x, ps.visc_corr_y, ps.cell_start, ps.occupied, ps.n_occupied, ps.trims, ps.candidates,
@@ -157,8 +171,14 @@ class DeltaSPHScheme:
             self.hydro_coef[1], self.nu, self.accel[0], self.accel[1], ps.kind, not self.adami_walls,
             ps.density_rate, ps.ax, ps.ay,
         )
-        if timer.enabled:
-            timer.mark("pass2", t0)
+
+    def continuity(self, ps: ParticleSet, uc: np.ndarray, vc: np.ndarray) -> None:
+        """Pass 3 (physics/rates.py): density_rate = the continuity term of the velocity (uc, vc)
+        plus pass 2's diffusion."""
+        g = self.grid
+        continuity_pass(ps.x, ps.y, uc, vc, ps.mass, ps.cell_start, ps.occupied, ps.n_occupied, ps.trims, ps.candidates,
+                        g.ncx, g.ncy,
+                        g.period_x, g.period_y, self.inv_h, self.alpha, ps.density_rate, ps.density_rate)
 
     def _surface_offsets(self, ps: ParticleSet, wanted):
         """(k, particle indices, offset x, offset y) for each body k where ``wanted(k)``: the vector
@@ -246,9 +266,7 @@ class DeltaSPHScheme:
             uc, vc = ps.u_visc, ps.v_visc
         else:
             uc, vc = ps.u, ps.v
-        continuity_pass(ps.x, ps.y, uc, vc, ps.mass, ps.cell_start, ps.occupied, ps.n_occupied, ps.trims, ps.candidates,
-                        g.ncx, g.ncy,
-                        g.period_x, g.period_y, self.inv_h, self.alpha, ps.density_rate, ps.density_rate)
+        self.continuity(ps, uc, vc)
         if timer.enabled:
             t0 = timer.mark("pass3", t0)
         update_density_and_drift(ps.x, ps.y, ps.u, ps.v, ps.rho, ps.density_rate, ps.kind,
