@@ -14,7 +14,9 @@ For each Re:
   extrapolation and the grid convergence index GCI_fine = 1.25 |e_21| / (r^p - 1) follow Celik et
   al. (2008), J. Fluids Eng. 130, 078001. An oscillating sequence (e_32 / e_21 < 0) is reported as
   such.
-- Lattice Boltzmann (`lbm_reference.py`): lbmpy D2Q9 at three grids, extrapolated the same way.
+- Lattice Boltzmann (`lbm_reference.py`): lbmpy D2Q9 at three grids, extrapolated the same way,
+  with the cylinder's no-slip wall as a bounce-back staircase (the recorded reference) or, with
+  ``--lbm-wall bouzidi``, interpolated to the circle.
 - Agreement. The finest SPH value and the extrapolated SPH value against the extrapolated LBM
   value, within 5 %, for the coefficient that carries the largest steady load (``CHECKED``): C_x
   at Re = 100, the moment coefficient C_M = M / (0.5 rho U^2 D^2) at Re = 1000. C_x, C_y and C_M
@@ -95,6 +97,9 @@ def main() -> None:
                     help="coarse to fine (default: 1/50, 1/100, 1/200 at Re 100; 1/70, 1/100, 1/140 at Re 1000)")
     ap.add_argument("--cells", nargs=3, type=int, default=[128, 256, 512], help="LBM grids, coarse to fine")
     ap.add_argument("--end", type=float, default=None, help="end time (default: the case's)")
+    ap.add_argument("--lbm-wall", choices=("staircase", "bouzidi"), default="staircase",
+                    help="the LBM cylinder's wall: bounce-back on the cells inside it (the recorded "
+                         "reference) or interpolated to the circle (lbm_reference.py)")
     ap.add_argument("--out", type=Path, default=HERE / "runs")
     args = ap.parse_args()
     if args.spacing is None:
@@ -119,10 +124,10 @@ def main() -> None:
     t_end = args.end or load_case(case_file).time.end
     lbm = []
     for n in args.cells:
-        r = cached_run_lbm(float(args.re), n, t_end, args.out)
+        r = cached_run_lbm(float(args.re), n, t_end, args.out, args.lbm_wall)
         lbm.append({k: v for k, v in r.items() if not k.endswith("history") and k != "t"})
         print(json.dumps(lbm[-1]), flush=True)
-    entry = {"re": args.re, "sph": sph, "lbm": lbm, "tolerance": TOLERANCE}
+    entry = {"re": args.re, "sph": sph, "lbm": lbm, "lbm_wall": args.lbm_wall, "tolerance": TOLERANCE}
     for k in ("cx", "cy", "cm"):
         if not all(k in x for x in sph + lbm):
             continue

@@ -5,17 +5,25 @@ the LBM kernels. The geometry is that of `cases/cavity_cylinder_re*.toml`:
 
 - an N x N cell cavity whose top wall moves at u_lat (lattice units);
 - the other three walls are no-slip;
-- a cylinder of diameter 0.2 N at the centre, by bounce-back, with the force from momentum
-  exchange;
+- a cylinder of diameter 0.2 N at the centre, with the force from momentum exchange;
 - Re = u_lat N / nu_lat.
 
 D2Q9: the single-relaxation-time operator at Re = 100; the cumulant operator at Re = 1000, where
 tau would be too close to 1/2 for SRT. The coefficients are C = F / (0.5 rho u_lat^2 D), sampled
-every 1 % of the run and averaged over its last 10 %. The no-slip surface of a bounce-back
-cylinder is a staircase, so the value converges at first order in 1/N; the compare script runs
-three N and extrapolates.
+every 1 % of the run and averaged over its last 10 %.
+
+Two treatments of the cylinder's wall (``--wall``):
+
+- ``staircase``: lbmpy's ``NoSlip``, half-way bounce-back on the cells whose centres lie inside
+  the circle. The no-slip surface is a staircase, first order in the wall position; the compare
+  script runs three N and extrapolates.
+- ``bouzidi``: lbmpy's ``NoSlipLinearBouzidi`` (Bouzidi, Firdaouss & Lallemand 2001, Phys.
+  Fluids 13, 3452), the same cells, but each link's bounce-back interpolated to where the link
+  crosses the circle (the fraction q of the link, from ``_wall_distance``): second order in the
+  wall position, a body-fitted no-slip surface on a Cartesian grid.
 
     python validation/cavity_cylinder/lbm_reference.py --re 100 --cells 128 256
+    python validation/cavity_cylinder/lbm_reference.py --re 1000 --wall bouzidi --cache validation/cavity_cylinder/runs
 """
 
 from __future__ import annotations
@@ -31,38 +39,81 @@ import numpy as np
 DIAMETER = 0.2  # of the cavity side
 
 
-def _moment_about(step, boundary, centre: float) -> float:
-    """Moment about (centre, centre) of the momentum-exchange force on ``boundary``.
+WALLS = ("staircase", "bouzidi")
 
-    The same link sums as lbmpy's own ``force_on_boundary`` for a no-slip boundary (twice the
-    outgoing population along each boundary link), each link's force applied at the midpoint of
-    its link. Call it right after ``force_on_boundary``, which runs the boundary kernel first."""
+
+def _wall_distance(centre: float, radius: float):
+    """The ``init_wall_distance`` callback of ``NoSlipLinearBouzidi``: for each link from a fluid
+    cell centre x_f along c_i into the cylinder, the fraction q in (0, 1] of the link at which it
+    crosses the circle |x - (centre, centre)| = radius (the smaller root of
+    |x_f + q c_i - centre|^2 = radius^2). Cell centres are at index - ghost + 1/2, as the mask
+    callback of ``set_boundary`` sees them."""
+
+    def init(boundary_data, **_):
+        links = boundary_data.index_array
+        g = boundary_data.ghost_layers
+        c = np.asarray(boundary_data.stencil)[links["dir"]].astype(float)
+        x = links["x"] - g + 0.5 - centre
+        y = links["y"] - g + 0.5 - centre
+        a = c[:, 0] ** 2 + c[:, 1] ** 2
+        b = 2.0 * (x * c[:, 0] + y * c[:, 1])
+        with np.errstate(invalid="ignore"):  # a link that misses the circle is refused below
+            q = (-b - np.sqrt(b * b - 4.0 * a * (x * x + y * y - radius**2))) / (2.0 * a)
+        if not np.all((q > 0.0) & (q <= 1.0)):
+            raise RuntimeError(f"a cylinder link misses the circle: q in [{np.nanmin(q)}, {np.nanmax(q)}]")
+        boundary_data["q"] = q
+
+    return init
+
+
+def _loads_on(step, boundary, centre: float) -> tuple[float, float, float]:
+    """Force (x, y) and moment about (centre, centre) on ``boundary`` by momentum exchange.
+
+    Per link from fluid cell x_f along c_i: c_i (f_i^out(x_f) + f_inv(i)^in(x_f)), the population
+    leaving the fluid towards the wall plus the one the boundary returns, as lbmpy's own
+    ``force_on_boundary`` sums them (for ``NoSlip`` the two are equal: 2 f_i^out). Each link's force
+    acts where the link meets the wall, x_f + q c_i (q = 1/2 for the staircase). Runs the boundary
+    kernel first, so the returned populations are those of the current step. (lbmpy's
+    ``force_on_boundary`` cannot read a 2D index list that carries q, hence this sum.)"""
+    import numpy.lib.recfunctions as rfn
     from lbmpy.advanced_streaming.utility import AccessPdfValues, Timestep
 
     bh = step.boundary_handling
+    bh()
     dh = bh._data_handling
     ghost = dh.ghost_layers_of_field(bh.flag_interface.flag_field_name)
-    stencil = np.array(bh._lb_method.stencil)
-    moment = 0.0
+    stencil = bh._lb_method.stencil
+    offsets = np.array(stencil)
+    inverse = np.array([stencil.index(tuple(-d for d in direction)) for direction in stencil])
+    fx = fy = moment = 0.0
     for b in dh.iterate(ghost_layers=ghost):
         links = b[bh._index_array_name].boundary_object_to_index_list.get(boundary)
         if links is None:
             continue
-        acc = AccessPdfValues(bh._lb_method.stencil, streaming_pattern=bh._streaming_pattern,
-                              timestep=Timestep.BOTH, streaming_dir="out")
-        force = stencil[links["dir"]] * (2.0 * acc.collect_from_index_list(b[bh._field_name], links))[:, None]
-        # cell midpoints are at index - ghost + 1/2 (as the mask callback sees them)
-        rx = links["x"] - ghost + 0.5 + 0.5 * stencil[links["dir"], 0] - centre
-        ry = links["y"] - ghost + 0.5 + 0.5 * stencil[links["dir"], 1] - centre
+        q = links["q"] if "q" in links.dtype.names else np.full(len(links), 0.5)
+        out_links = rfn.repack_fields(links[["x", "y", "dir"]])
+        in_links = out_links.copy()
+        in_links["dir"] = inverse[in_links["dir"]]
+        pdfs = b[bh._field_name]
+        out = AccessPdfValues(stencil, streaming_pattern=bh._streaming_pattern, timestep=Timestep.BOTH,
+                              streaming_dir="out").collect_from_index_list(pdfs, out_links)
+        back = AccessPdfValues(stencil, streaming_pattern=bh._streaming_pattern, timestep=Timestep.BOTH,
+                               streaming_dir="in").collect_from_index_list(pdfs, in_links)
+        c = offsets[links["dir"]]
+        force = c * (out + back)[:, None]
+        rx = links["x"] - ghost + 0.5 + q * c[:, 0] - centre
+        ry = links["y"] - ghost + 0.5 + q * c[:, 1] - centre
+        fx += float(force[:, 0].sum())
+        fy += float(force[:, 1].sum())
         moment += float(np.sum(rx * force[:, 1] - ry * force[:, 0]))
-    return moment
+    return fx, fy, moment
 
 
-def cavity_with_cylinder(re: float, cells: int, u_lat: float = 0.05):
-    """The lbmpy time step of the cavity with its bounce-back cylinder, the cylinder boundary
-    object, and the centre (in cells); with the relaxation rate and method used."""
+def cavity_with_cylinder(re: float, cells: int, u_lat: float = 0.05, wall: str = "staircase"):
+    """The lbmpy time step of the cavity with its cylinder (``wall``: one of WALLS), the cylinder
+    boundary object, and the centre (in cells); with the relaxation rate and method used."""
     from lbmpy import LBMConfig, Method, Stencil
-    from lbmpy.boundaries import NoSlip
+    from lbmpy.boundaries import NoSlip, NoSlipLinearBouzidi
     from lbmpy.scenarios import create_lid_driven_cavity
 
     nu = u_lat * cells / re
@@ -73,17 +124,27 @@ def cavity_with_cylinder(re: float, cells: int, u_lat: float = 0.05):
     cfg = LBMConfig(stencil=Stencil.D2Q9, method=method, relaxation_rate=omega,
                     compressible=method == Method.CUMULANT)
     step = create_lid_driven_cavity(domain_size=(cells, cells), lbm_config=cfg, lid_velocity=u_lat)
-    cylinder = NoSlip("cylinder")
+    if wall not in WALLS:
+        raise ValueError(f"wall must be one of {', '.join(WALLS)}, not {wall!r}")
     r, c = 0.5 * DIAMETER * cells, 0.5 * cells
+    cylinder = NoSlip("cylinder") if wall == "staircase" else NoSlipLinearBouzidi(
+        "cylinder", init_wall_distance=_wall_distance(c, r))
     step.boundary_handling.set_boundary(cylinder, mask_callback=lambda x, y: (x - c) ** 2 + (y - c) ** 2 < r * r)
     return step, cylinder, c, omega, method
 
 
-def run_lbm(re: float, cells: int, t_end: float, u_lat: float = 0.05) -> dict:
-    """Steady force and moment coefficients on the cylinder; ``t_end`` in units of L/U (cavity
-    side, lid speed). C = F / (0.5 rho u^2 D), C_M = M / (0.5 rho u^2 D^2), M about the centre,
-    counter-clockwise positive."""
-    step, cylinder, c, omega, method = cavity_with_cylinder(re, cells, u_lat)
+def _suffix(wall: str) -> str:
+    # the staircase runs keep the names they were first cached under
+    return "" if wall == "staircase" else f"_{wall}"
+
+
+def run_lbm(re: float, cells: int, t_end: float, u_lat: float = 0.05, wall: str = "staircase",
+            field_path: Path | None = None) -> dict:
+    """Force and moment coefficients on the cylinder; ``t_end`` in units of L/U (cavity side, lid
+    speed). C = F / (0.5 rho u^2 D), C_M = M / (0.5 rho u^2 D^2), M about the centre,
+    counter-clockwise positive. With ``field_path``, the velocity field at ``t_end`` is written
+    there as well (the ``cached_lbm_field`` format)."""
+    step, cylinder, c, omega, method = cavity_with_cylinder(re, cells, u_lat, wall)
     n_steps = int(round(t_end * cells / u_lat))
     chunk = max(1, n_steps // 100)
     scale = 0.5 * u_lat**2 * DIAMETER * cells
@@ -95,29 +156,44 @@ def run_lbm(re: float, cells: int, t_end: float, u_lat: float = 0.05) -> dict:
         n = min(chunk, n_steps - done)
         step.run(n)
         done += n
-        f = step.boundary_handling.force_on_boundary(cylinder)
+        fx, fy, moment = _loads_on(step, cylinder, c)
         t.append(done * u_lat / cells)
-        cx.append(float(f[0]) / scale)
-        cy.append(float(f[1]) / scale)
-        cm.append(_moment_about(step, cylinder, c) / scale_moment)
+        cx.append(fx / scale)
+        cy.append(fy / scale)
+        cm.append(moment / scale_moment)
         if not np.isfinite(cx[-1]):
             raise FloatingPointError(f"lbmpy run diverged at t = {t[-1]:.3g} (Re {re}, N {cells})")
+    if field_path is not None:
+        _write_field(step, u_lat, field_path)
     last = slice(int(0.9 * len(t)), None)
-    return {"re": re, "cells": cells, "u_lat": u_lat, "omega": omega, "method": method.name,
+    return {"re": re, "cells": cells, "u_lat": u_lat, "omega": omega, "method": method.name, "wall": wall,
             "steps": done, "t_end": t[-1], "wall_seconds": time.perf_counter() - t0,
             "cx": float(np.mean(cx[last])), "cy": float(np.mean(cy[last])), "cm": float(np.mean(cm[last])),
             "cx_drift_last_10pct": float(cx[-1] - cx[last][0]), "cm_drift_last_10pct": float(cm[-1] - cm[last][0]),
             "t": t, "cx_history": cx, "cy_history": cy, "cm_history": cm}
 
 
-def cached_run_lbm(re: float, cells: int, t_end: float, cache_dir: Path) -> dict:
+def _write_field(step, u_lat: float, path: Path) -> None:
+    vel = np.array(step.velocity[:, :, :]) / u_lat
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.stem + ".tmp.npz")
+    np.savez(tmp, u=vel[..., 0], v=vel[..., 1])
+    os.replace(tmp, path)
+
+
+def _field_path(re: float, cells: int, t_end: float, cache_dir: Path, wall: str) -> Path:
+    return Path(cache_dir) / f"lbm_field_re{re:g}_n{cells}_t{t_end:g}{_suffix(wall)}.npz"
+
+
+def cached_run_lbm(re: float, cells: int, t_end: float, cache_dir: Path, wall: str = "staircase") -> dict:
     """``run_lbm`` with its result kept as JSON in ``cache_dir`` (written whole, then renamed),
     so that a rerun of the comparison, or a reference computed in a separate process beside the
-    SPH runs, is reused rather than recomputed."""
-    path = Path(cache_dir) / f"lbm_re{re:g}_n{cells}_t{t_end:g}.json"
+    SPH runs, is reused rather than recomputed. The run's final field is kept beside it."""
+    path = Path(cache_dir) / f"lbm_re{re:g}_n{cells}_t{t_end:g}{_suffix(wall)}.json"
     if path.exists():
         return json.loads(path.read_text())
-    r = run_lbm(re, cells, t_end)
+    field = _field_path(re, cells, t_end, cache_dir, wall)
+    r = run_lbm(re, cells, t_end, wall=wall, field_path=None if field.exists() else field)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".json.tmp")
     tmp.write_text(json.dumps(r))
@@ -125,19 +201,16 @@ def cached_run_lbm(re: float, cells: int, t_end: float, cache_dir: Path) -> dict
     return r
 
 
-def cached_lbm_field(re: float, cells: int, t_end: float, cache_dir: Path, u_lat: float = 0.05) -> dict:
+def cached_lbm_field(re: float, cells: int, t_end: float, cache_dir: Path, u_lat: float = 0.05,
+                     wall: str = "staircase") -> dict:
     """The velocity field at ``t_end`` in units of the lid speed, on the cell centres
     ((i + 1/2)/N, (j + 1/2)/N), indexed [x, y]: arrays ``u``, ``v`` (zero inside the cylinder),
-    kept as ``lbm_field_re<Re>_n<N>_t<t>.npz`` in ``cache_dir`` and reused."""
-    path = Path(cache_dir) / f"lbm_field_re{re:g}_n{cells}_t{t_end:g}.npz"
+    kept as ``lbm_field_re<Re>_n<N>_t<t>[_<wall>].npz`` in ``cache_dir`` and reused."""
+    path = _field_path(re, cells, t_end, cache_dir, wall)
     if not path.exists():
-        step, _, _, _, _ = cavity_with_cylinder(re, cells, u_lat)
+        step, _, _, _, _ = cavity_with_cylinder(re, cells, u_lat, wall)
         step.run(int(round(t_end * cells / u_lat)))
-        vel = np.array(step.velocity[:, :, :]) / u_lat
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(path.stem + ".tmp.npz")
-        np.savez(tmp, u=vel[..., 0], v=vel[..., 1])
-        os.replace(tmp, path)
+        _write_field(step, u_lat, path)
     with np.load(path) as d:
         return {"u": d["u"], "v": d["v"]}
 
@@ -147,12 +220,15 @@ def main() -> None:
     ap.add_argument("--re", type=float, default=100.0)
     ap.add_argument("--cells", nargs="+", type=int, default=[128, 256, 512])
     ap.add_argument("--end", type=float, default=None, help="t_end in L/U (default 20 at Re 100, 50 at Re 1000)")
+    ap.add_argument("--wall", choices=WALLS, default="staircase",
+                    help="the cylinder's no-slip treatment (module docstring)")
     ap.add_argument("--cache", type=Path, default=None,
                     help="keep each result as JSON in this folder and reuse it (compare.py uses runs/)")
     args = ap.parse_args()
     end = args.end or (20.0 if args.re <= 200 else 50.0)
     for n in args.cells:
-        r = cached_run_lbm(args.re, n, end, args.cache) if args.cache else run_lbm(args.re, n, end)
+        r = (cached_run_lbm(args.re, n, end, args.cache, args.wall) if args.cache
+             else run_lbm(args.re, n, end, wall=args.wall))
         print(json.dumps({k: v for k, v in r.items() if not k.endswith("history") and k != "t"}), flush=True)
 
 

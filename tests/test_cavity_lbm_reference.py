@@ -1,0 +1,96 @@
+"""The lattice-Boltzmann reference of validation/cavity_cylinder (lbm_reference.py): the wall
+distances of its interpolated bounce-back cylinder, and (with lbmpy installed, -m slow) its own
+momentum-exchange loads against lbmpy's."""
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+SCRIPT = Path(__file__).resolve().parents[1] / "validation" / "cavity_cylinder" / "lbm_reference.py"
+#: lbmpy's D2Q9 ordering
+D2Q9 = ((0, 0), (0, 1), (0, -1), (-1, 0), (1, 0), (-1, 1), (1, 1), (-1, -1), (1, -1))
+
+
+def _module():
+    spec = importlib.util.spec_from_file_location("cavity_lbm_reference", SCRIPT)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+class _BoundaryData:
+    """What pystencils hands an ``init_wall_distance`` callback: the index list of the links from
+    fluid cells into the boundary, with the ghost layers and the stencil."""
+
+    def __init__(self, index_array, ghost_layers, stencil):
+        self.index_array, self.ghost_layers, self.stencil = index_array, ghost_layers, np.array(stencil)
+
+    def __setitem__(self, key, value):
+        self.index_array[key] = value
+
+
+def _cylinder_links(n, centre, radius, ghost=1):
+    """Every link from a fluid cell centre to a cell centre inside the circle, as pystencils lists
+    them (indices include the ghost layers; cell centres at index - ghost + 1/2)."""
+    rows = []
+    for i in range(n):
+        for j in range(n):
+            xf, yf = i + 0.5 - centre, j + 0.5 - centre
+            if xf * xf + yf * yf < radius * radius:
+                continue
+            for d, (cx, cy) in enumerate(D2Q9[1:], start=1):
+                xb, yb = xf + cx, yf + cy
+                if xb * xb + yb * yb < radius * radius:
+                    rows.append((i + ghost, j + ghost, d, -1.0))
+    return np.array(rows, dtype=[("x", np.int32), ("y", np.int32), ("dir", np.int32), ("q", np.float64)])
+
+
+def test_wall_distance_puts_each_link_crossing_on_the_circle():
+    lbm = _module()
+    n, centre, radius = 48, 24.0, 9.6
+    links = _cylinder_links(n, centre, radius)
+    assert len(links) > 100
+    lbm._wall_distance(centre, radius)(_BoundaryData(links, 1, D2Q9))
+    q = links["q"]
+    assert np.all((q > 0.0) & (q <= 1.0))
+    c = np.array(D2Q9)[links["dir"]]
+    x = links["x"] - 1 + 0.5 + q * c[:, 0] - centre
+    y = links["y"] - 1 + 0.5 + q * c[:, 1] - centre
+    assert np.allclose(np.hypot(x, y), radius, rtol=0, atol=1e-12)
+    # a straight link: about a centre at 24.5 the fluid cell 34 (centre 34.5, so 10 cells right of
+    # it) looks left (dir 3) and meets the circle at x = R, 0.4 of the way along
+    one = np.array([(34 + 1, 24 + 1, 3, -1.0)], dtype=links.dtype)
+    lbm._wall_distance(24.5, radius)(_BoundaryData(one, 1, D2Q9))
+    assert one["q"][0] == pytest.approx(0.4, abs=1e-12)
+
+
+def test_wall_distance_refuses_a_link_that_misses_the_circle():
+    lbm = _module()
+    links = np.array([(40, 40, 4, -1.0)], dtype=[("x", np.int32), ("y", np.int32), ("dir", np.int32), ("q", np.float64)])
+    with pytest.raises(RuntimeError, match="misses the circle"):
+        lbm._wall_distance(24.0, 9.6)(_BoundaryData(links, 1, D2Q9))
+
+
+def test_an_unknown_wall_treatment_is_refused():
+    lbm = _module()
+    with pytest.raises(ValueError, match="wall must be one of staircase, bouzidi"):
+        lbm.cavity_with_cylinder(100.0, 32, wall="curved")
+
+
+@pytest.mark.slow
+def test_the_link_sums_give_lbmpys_force_and_the_interpolated_wall_runs():
+    pytest.importorskip("lbmpy")
+    lbm = _module()
+    step, cylinder, c, _, _ = lbm.cavity_with_cylinder(100.0, 64, wall="staircase")
+    step.run(2000)
+    fx, fy, _ = lbm._loads_on(step, cylinder, c)
+    ref = step.boundary_handling.force_on_boundary(cylinder)
+    assert fx == pytest.approx(float(ref[0]), rel=1e-12) and fy == pytest.approx(float(ref[1]), rel=1e-12)
+    # the interpolated wall at 64^2 (D = 13 cells) to t = 10: the Re = 100 C_x of the staircase
+    # at 512^2 (-0.3239, validation/cavity_cylinder/README.md) within 3 %
+    r = lbm.run_lbm(100.0, 64, 10.0, wall="bouzidi")
+    assert abs(r["cx"] / -0.3239 - 1) < 0.03
