@@ -1,0 +1,103 @@
+"""Is the Re = 1000 gap the reference's staircase? lbmpy with the cylinder's no-slip wall
+interpolated to the circle, against the staircase reference and the finest SPH run.
+
+    python validation/cavity_cylinder/wall_check.py     # about 1.5 h (lbmpy, single-threaded) from an empty runs/, which it reuses
+
+The recorded lbmpy reference puts the cylinder's wall on a staircase of cells (half-way
+bounce-back, first order in the wall position). `lbm_reference.py --wall bouzidi` interpolates
+each link's bounce-back to where it crosses the circle (Bouzidi, Firdaouss & Lallemand 2001),
+second order, with the same lattice, collision operator and lid. If the staircase biased the
+flow next to the cylinder, the two walls would disagree there. For both walls at 128^2, 256^2 and
+512^2, at t = 50:
+
+- the moment C_M over t = 45-50 (Re = 1000) and C_x over t = 18-20 (Re = 100), with their
+  extrapolation (Celik et al. 2008);
+- the mean swirl <u_theta> on circles about the cylinder centre at r = 1.35 R to 3.5 R
+  (`diagnose.py`), Re = 1000;
+
+and, where the run is on disk (`compare.py`), the SPH run at dx = 1/200 beside them. Written to
+`wall_check.json` and `wall_check.md`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from compare import sph_coefficients
+from diagnose import RADII, lbm_swirl, sph_swirl
+from lbm_reference import WALLS, cached_lbm_field, cached_run_lbm
+
+from sphdfib.post.convergence import grid_convergence
+
+HERE = Path(__file__).resolve().parent
+END = {100.0: 20.0, 1000.0: 50.0}
+CHECKED = {100.0: "cx", 1000.0: "cm"}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--runs", type=Path, default=HERE / "runs")
+    ap.add_argument("--cells", nargs=3, type=int, default=[128, 256, 512], help="LBM grids, coarse to fine")
+    ap.add_argument("--sph", type=Path, default=None,
+                    help="the SPH run at Re = 1000 to set beside them (default: runs/re1000_dx0.005, if there)")
+    args = ap.parse_args()
+    report: dict = {"cells": args.cells, "radii_over_R": RADII, "lbm": {}, "convergence": {}}
+    for re, end in END.items():
+        for wall in WALLS:
+            rows = []
+            for n in args.cells:
+                r = cached_run_lbm(re, n, end, args.runs, wall)
+                row = {"cells": n, "cx": r["cx"], "cy": r["cy"], "cm": r["cm"]}
+                if re == 1000.0:
+                    row["swirl"] = lbm_swirl(cached_lbm_field(re, n, end, args.runs, wall=wall))
+                rows.append(row)
+                print(json.dumps({"re": re, "wall": wall, **row}), flush=True)
+            key = f"re{re:g}_{wall}"
+            report["lbm"][key] = rows
+            k = CHECKED[re]
+            report["convergence"][key] = grid_convergence([x[k] for x in rows], [1.0 / n for n in args.cells])
+    sph_dir = args.sph or args.runs / "re1000_dx0.005"
+    if (sph_dir / "particles.vtkhdf").exists():
+        t, swirl = sph_swirl(sph_dir)
+        report["sph"] = {"run": sph_dir.name, "t": t, "swirl": swirl, "cm": sph_coefficients(sph_dir)["cm"]}
+    (HERE / "wall_check.json").write_text(json.dumps(report, indent=2) + "\n")
+    (HERE / "wall_check.md").write_text(markdown(report))
+    print(markdown(report))
+
+
+def markdown(rep: dict) -> str:
+    cells = rep["cells"]
+    lines = ["# The LBM reference with a staircase and with an interpolated cylinder wall", "",
+             "Re = 100, C_x over the last 10 % of t = 20; Re = 1000, C_M over the last 10 % of t = 50:", "",
+             "| Re | wall | " + " | ".join(f"{n}^2" for n in cells) + " | order | extrapolated | GCI fine |",
+             "|---|---|" + "---|" * len(cells) + "---|---|---|"]
+    for key, rows in rep["lbm"].items():
+        re, wall = key.split("_", 1)
+        wall = "interpolated" if wall == "bouzidi" else wall
+        k = "cx" if re == "re100" else "cm"
+        g = rep["convergence"][key]
+        values = " | ".join(f"{x[k]:.6g}" for x in rows)
+        if g["p"] is None:
+            lines.append(f"| {re[2:]} | {wall} | {values} | {g['convergence']} | | |")
+        else:
+            lines.append(f"| {re[2:]} | {wall} | {values} | {g['p']:.2f} | {g['extrapolated']:.6g} | {g['gci_fine']:.2%} |")
+    ref = rep["lbm"]["re1000_staircase"][-1]["swirl"]
+    lines += ["", f"Re = 1000: mean swirl <u_theta>/U at t = 50 on circles about the cylinder centre, and its "
+              f"difference from the staircase at {cells[-1]}^2:", "",
+              "| solver | " + " | ".join(f"r = {r:g} R" for r in rep["radii_over_R"]) + " | C_M |",
+              "|---|" + "---|" * len(rep["radii_over_R"]) + "---|"]
+    rows = [(f"lbmpy {wall}, {x['cells']}^2", x["swirl"], x["cm"])
+            for key, wall in (("re1000_staircase", "staircase"), ("re1000_bouzidi", "interpolated"))
+            for x in rep["lbm"][key]]
+    if "sph" in rep:
+        rows.append((f"SPH-DFIB, {rep['sph']['run']}", rep["sph"]["swirl"], rep["sph"]["cm"]))
+    for name, sw, cm in rows:
+        lines.append(f"| {name} | " + " | ".join(f"{s:.4f} ({s / r - 1:+.1%})" for s, r in zip(sw, ref))
+                     + f" | {cm:.6f} |")
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    main()
