@@ -112,6 +112,10 @@ def _loads_on(step, boundary, centre: float) -> tuple[float, float, float]:
 def cavity_with_cylinder(re: float, cells: int, u_lat: float = 0.05, wall: str = "staircase"):
     """The lbmpy time step of the cavity with its cylinder (``wall``: one of WALLS), the cylinder
     boundary object, and the centre (in cells); with the relaxation rate and method used."""
+    if wall not in WALLS:
+        raise ValueError(f"wall must be one of {', '.join(WALLS)}, not {wall!r}")
+    # lbmpy is imported only here: it is the [validation] extra, and loading its kernels
+    # (compiled with -Ofast) sets flush-to-zero for the whole process
     from lbmpy import LBMConfig, Method, Stencil
     from lbmpy.boundaries import NoSlip, NoSlipLinearBouzidi
     from lbmpy.scenarios import create_lid_driven_cavity
@@ -124,8 +128,6 @@ def cavity_with_cylinder(re: float, cells: int, u_lat: float = 0.05, wall: str =
     cfg = LBMConfig(stencil=Stencil.D2Q9, method=method, relaxation_rate=omega,
                     compressible=method == Method.CUMULANT)
     step = create_lid_driven_cavity(domain_size=(cells, cells), lbm_config=cfg, lid_velocity=u_lat)
-    if wall not in WALLS:
-        raise ValueError(f"wall must be one of {', '.join(WALLS)}, not {wall!r}")
     r, c = 0.5 * DIAMETER * cells, 0.5 * cells
     cylinder = NoSlip("cylinder") if wall == "staircase" else NoSlipLinearBouzidi(
         "cylinder", init_wall_distance=_wall_distance(c, r))
