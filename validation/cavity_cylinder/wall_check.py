@@ -16,7 +16,8 @@ flow next to the cylinder, the two walls would disagree there. For both walls at
   (`diagnose.py`), Re = 1000;
 
 and, where the run is on disk (`compare.py`), the SPH run at dx = 1/200 beside them. Written to
-`wall_check.json` and `wall_check.md`.
+`wall_check.json`, `wall_check.md` and `figures/wall_check.png` (C_M against resolution, with
+the SPH moments of `results.json`; the swirl's difference from the staircase at 512^2).
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from compare import sph_coefficients
 from diagnose import RADII, lbm_swirl, sph_swirl
 from lbm_reference import WALLS, cached_lbm_field, cached_run_lbm
 
+from sphdfib import open_run
 from sphdfib.post.convergence import grid_convergence
 
 HERE = Path(__file__).resolve().parent
@@ -61,10 +63,66 @@ def main() -> None:
     sph_dir = args.sph or args.runs / "re1000_dx0.005"
     if (sph_dir / "particles.vtkhdf").exists():
         t, swirl = sph_swirl(sph_dir)
-        report["sph"] = {"run": sph_dir.name, "t": t, "swirl": swirl, "cm": sph_coefficients(sph_dir)["cm"]}
+        report["sph"] = {"run": sph_dir.name, "spacing": open_run(sph_dir).case.numerics.spacing, "t": t,
+                         "swirl": swirl, "cm": sph_coefficients(sph_dir)["cm"]}
     (HERE / "wall_check.json").write_text(json.dumps(report, indent=2) + "\n")
     (HERE / "wall_check.md").write_text(markdown(report))
+    figure(report, HERE / "figures" / "wall_check.png")
     print(markdown(report))
+
+
+def figure(rep: dict, path: Path) -> None:
+    """C_M at Re = 1000 against cells (LBM) or particles (SPH) per diameter, with the two LBM
+    extrapolations; and the swirl's difference from the staircase at the finest grid."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.2))
+    styles = {"staircase": ("tab:blue", "s"), "bouzidi": ("tab:orange", "o")}
+    for wall, (colour, marker) in styles.items():
+        rows = rep["lbm"][f"re1000_{wall}"]
+        label = "lbmpy, staircase wall" if wall == "staircase" else "lbmpy, interpolated wall"
+        a.plot([0.2 * x["cells"] for x in rows], [-x["cm"] for x in rows], marker=marker, color=colour, label=label)
+        ext = rep["convergence"][f"re1000_{wall}"]["extrapolated"]
+        if ext is not None:
+            a.axhline(-ext, color=colour, lw=0.8, ls="--")
+    sph = []
+    results = HERE / "results.json"
+    if results.exists():
+        sph = [(0.2 / s["spacing"], s["cm"]) for s in json.loads(results.read_text()).get("re1000", {}).get("sph", [])]
+    if "sph" in rep:
+        sph = [x for x in sph if abs(x[0] - 0.2 / rep["sph"]["spacing"]) > 1e-9] + [(0.2 / rep["sph"]["spacing"], rep["sph"]["cm"])]
+    if sph:
+        sph.sort()
+        a.plot([d for d, _ in sph], [-c for _, c in sph], marker="^", color="tab:green", label="SPH-DFIB")
+    ref = rep["convergence"]["re1000_staircase"]["extrapolated"]
+    a.fill_between([0, 110], -0.95 * ref, -1.05 * ref, color="0.85", label="reference +- 5 %")
+    a.set_xlim(0, 110)
+    a.set_xlabel("cells or particle spacings per diameter")
+    a.set_ylabel("-C_M (t = 45-50)")
+    a.set_title("Cavity cylinder, Re = 1000: moment")
+    a.legend(fontsize=8, loc="lower right")
+    radii = rep["radii_over_R"]
+    stair = rep["lbm"]["re1000_staircase"][-1]["swirl"]
+    for name, rows, colour in (("lbmpy, interpolated wall", rep["lbm"]["re1000_bouzidi"], "tab:orange"),
+                               ("lbmpy, staircase wall", rep["lbm"]["re1000_staircase"][:-1], "tab:blue")):
+        for x, ls in zip(rows[::-1], ("-", "--", ":")):
+            b.plot(radii, [100 * (s / r - 1) for s, r in zip(x["swirl"], stair)], ls=ls, color=colour,
+                   label=f"{name}, {x['cells']}^2")
+    if "sph" in rep:
+        b.plot(radii, [100 * (s / r - 1) for s, r in zip(rep["sph"]["swirl"], stair)], marker="^", color="tab:green",
+               label=f"SPH-DFIB, D/dx = {0.2 / rep['sph']['spacing']:.0f}")
+    b.axhline(0.0, color="k", lw=0.5)
+    b.set_xlabel("r / R")
+    b.set_ylabel(f"swirl difference from the staircase at {rep['cells'][-1]}^2 (%)")
+    b.set_title("Mean swirl on circles about the cylinder, t = 50")
+    b.legend(fontsize=7)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
 
 
 def markdown(rep: dict) -> str:
@@ -92,7 +150,7 @@ def markdown(rep: dict) -> str:
             for key, wall in (("re1000_staircase", "staircase"), ("re1000_bouzidi", "interpolated"))
             for x in rep["lbm"][key]]
     if "sph" in rep:
-        rows.append((f"SPH-DFIB, {rep['sph']['run']}", rep["sph"]["swirl"], rep["sph"]["cm"]))
+        rows.append((f"SPH-DFIB, dx = 1/{1 / rep['sph']['spacing']:.0f}", rep["sph"]["swirl"], rep["sph"]["cm"]))
     for name, sw, cm in rows:
         lines.append(f"| {name} | " + " | ".join(f"{s:.4f} ({s / r - 1:+.1%})" for s, r in zip(sw, ref))
                      + f" | {cm:.6f} |")
