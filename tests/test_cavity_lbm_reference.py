@@ -73,7 +73,7 @@ def test_wall_distance_puts_each_link_crossing_on_the_circle():
 def test_wall_distance_refuses_a_link_that_misses_the_circle():
     lbm = _module()
     links = np.array([(40, 40, 4, -1.0)], dtype=[("x", np.int32), ("y", np.int32), ("dir", np.int32), ("q", np.float64)])
-    with pytest.raises(RuntimeError, match="misses the circle"):
+    with pytest.raises(RuntimeError, match="1 of 1 cylinder links miss the circle"):
         lbm._wall_distance(24.0, 9.6)(_BoundaryData(links, 1, D2Q9))
 
 

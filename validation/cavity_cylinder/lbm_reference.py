@@ -59,8 +59,10 @@ def _wall_distance(centre: float, radius: float):
         b = 2.0 * (x * c[:, 0] + y * c[:, 1])
         with np.errstate(invalid="ignore"):  # a link that misses the circle is refused below
             q = (-b - np.sqrt(b * b - 4.0 * a * (x * x + y * y - radius**2))) / (2.0 * a)
-        if not np.all((q > 0.0) & (q <= 1.0)):
-            raise RuntimeError(f"a cylinder link misses the circle: q in [{np.nanmin(q)}, {np.nanmax(q)}]")
+        missed = ~((q > 0.0) & (q <= 1.0))  # NaN (no crossing) counts as missed
+        if missed.any():
+            raise RuntimeError(f"{int(missed.sum())} of {q.size} cylinder links miss the circle "
+                               "(no crossing with q in (0, 1])")
         boundary_data["q"] = q
 
     return init
