@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +46,20 @@ def data_dir(request) -> Path:
     if not path.is_dir():
         pytest.skip(f"reference data not found at {path} (pass --data-dir)")
     return path
+
+
+@pytest.fixture
+def lbm_in_child():
+    """``run(code, cwd)``: run ``code``, which prints one JSON object last, in a fresh interpreter
+    in ``cwd`` and return that object. For the lattice-Boltzmann references: building an lbmpy
+    step loads kernels compiled with -Ofast, which set flush-to-zero for the whole process, and
+    the tests after it in this one must not inherit that."""
+
+    def run(code: str, cwd: Path) -> dict:
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=cwd)
+        return json.loads(out.stdout.strip().splitlines()[-1])
+
+    return run
 
 
 class Lattice:

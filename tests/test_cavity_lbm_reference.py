@@ -3,8 +3,6 @@ distances of its interpolated bounce-back cylinder, and (with lbmpy installed, -
 momentum-exchange loads against lbmpy's."""
 
 import importlib.util
-import json
-import subprocess
 import sys
 from pathlib import Path
 
@@ -83,26 +81,18 @@ def test_an_unknown_wall_treatment_is_refused():
         lbm.cavity_with_cylinder(100.0, 32, wall="curved")
 
 
-def _in_child(code: str) -> dict:
-    """Run ``code`` (which prints one JSON object) in a fresh interpreter: building an lbmpy step
-    loads kernels compiled with -Ofast, which set flush-to-zero for the whole process, and the
-    tests that follow in this one must not inherit that."""
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
-                         cwd=SCRIPT.parent)
-    return json.loads(out.stdout.strip().splitlines()[-1])
-
-
 @pytest.mark.slow
-def test_the_link_sums_give_lbmpys_force_and_the_interpolated_wall_runs():
+def test_the_link_sums_give_lbmpys_force_and_the_interpolated_wall_runs(lbm_in_child):
     pytest.importorskip("lbmpy")
-    r = _in_child(
+    r = lbm_in_child(
         "import json, lbm_reference as lbm\n"
         "step, cyl, c, _, _ = lbm.cavity_with_cylinder(100.0, 64, wall='staircase')\n"
         "step.run(2000)\n"
         "fx, fy, _ = lbm._loads_on(step, cyl, c)\n"
         "ref = step.boundary_handling.force_on_boundary(cyl)\n"
         "bz = lbm.run_lbm(100.0, 64, 10.0, wall='bouzidi')\n"
-        "print(json.dumps({'fx': fx, 'fy': fy, 'ref': [float(ref[0]), float(ref[1])], 'cx': bz['cx']}))\n")
+        "print(json.dumps({'fx': fx, 'fy': fy, 'ref': [float(ref[0]), float(ref[1])], 'cx': bz['cx']}))\n",
+        SCRIPT.parent)
     assert r["fx"] == pytest.approx(r["ref"][0], rel=1e-12) and r["fy"] == pytest.approx(r["ref"][1], rel=1e-12)
     # the interpolated wall at 64^2 (D = 13 cells) to t = 10: the Re = 100 C_x of the staircase
     # at 512^2 (-0.3239, validation/cavity_cylinder/README.md) within 3 %

@@ -2,10 +2,7 @@
 cell-centred field, and (with lbmpy installed, -m slow) the cylinder-frame problem itself."""
 
 import importlib.util
-import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -37,14 +34,10 @@ def test_profile_is_exact_for_a_linear_field_and_empty_next_to_the_solid():
 
 
 @pytest.mark.slow
-def test_the_fluid_follows_the_cylinder_frame_and_the_flow_stays_symmetric():
+def test_the_fluid_follows_the_cylinder_frame_and_the_flow_stays_symmetric(lbm_in_child):
     pytest.importorskip("lbmpy")
-    # in a fresh interpreter: lbmpy's kernels are compiled with -Ofast, and loading them sets
-    # flush-to-zero for the whole process, which the tests after this one must not inherit
-    out = subprocess.run([sys.executable, "-c", "import json, lbm_reference as lbm; "
-                          "print(json.dumps(lbm.run_lbm(8, periods=4, samples_per_period=100)))"],
-                         capture_output=True, text=True, check=True, cwd=SCRIPT.parent)
-    r = json.loads(out.stdout.strip().splitlines()[-1])
+    r = lbm_in_child("import json, lbm_reference as lbm; "
+                     "print(json.dumps(lbm.run_lbm(8, periods=4, samples_per_period=100)))", SCRIPT.parent)
     # the mean velocity is -u_b(t) to within 1e-3 U_m: the fluid is at rest in the tank's frame
     assert r["mean_velocity_error_max"] < 1e-3
     for p in r["profiles"].values():

@@ -34,6 +34,7 @@ import shutil
 from pathlib import Path
 
 import numpy as np
+from lbm_reference import WALLS, cached_run_lbm
 
 from sphdfib import load_case, open_run
 from sphdfib.geometry import build_bodies
@@ -97,7 +98,7 @@ def main() -> None:
                     help="coarse to fine (default: 1/50, 1/100, 1/200 at Re 100; 1/70, 1/100, 1/140 at Re 1000)")
     ap.add_argument("--cells", nargs=3, type=int, default=[128, 256, 512], help="LBM grids, coarse to fine")
     ap.add_argument("--end", type=float, default=None, help="end time (default: the case's)")
-    ap.add_argument("--lbm-wall", choices=("staircase", "bouzidi"), default="staircase",
+    ap.add_argument("--lbm-wall", choices=WALLS, default="staircase",
                     help="the LBM cylinder's wall: bounce-back on the cells inside it (the recorded "
                          "reference) or interpolated to the circle (lbm_reference.py)")
     ap.add_argument("--out", type=Path, default=HERE / "runs")
@@ -119,8 +120,6 @@ def main() -> None:
         c.update(spacing=dx, particles=prov["particles"], steps=prov["steps"], wall_seconds=prov["wall_seconds"])
         sph.append(c)
         print(json.dumps(c), flush=True)
-    from lbm_reference import cached_run_lbm
-
     t_end = args.end or load_case(case_file).time.end
     lbm = []
     for n in args.cells:

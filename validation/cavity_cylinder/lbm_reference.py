@@ -40,6 +40,8 @@ DIAMETER = 0.2  # of the cavity side
 
 
 WALLS = ("staircase", "bouzidi")
+#: how tables and figures name each wall
+WALL_LABELS = {"staircase": "staircase", "bouzidi": "interpolated"}
 
 
 def _wall_distance(centre: float, radius: float):

@@ -26,16 +26,15 @@ import argparse
 import json
 from pathlib import Path
 
-from compare import sph_coefficients
+from compare import CHECKED, sph_coefficients
 from diagnose import RADII, lbm_swirl, sph_swirl
-from lbm_reference import WALLS, cached_lbm_field, cached_run_lbm
+from lbm_reference import WALL_LABELS, WALLS, cached_lbm_field, cached_run_lbm
 
-from sphdfib import open_run
+from sphdfib import load_case, open_run
 from sphdfib.post.convergence import grid_convergence
 
 HERE = Path(__file__).resolve().parent
-END = {100.0: 20.0, 1000.0: 50.0}
-CHECKED = {100.0: "cx", 1000.0: "cm"}
+ROOT = HERE.parents[1]
 
 
 def main() -> None:
@@ -46,7 +45,9 @@ def main() -> None:
                     help="the SPH run at Re = 1000 to set beside them (default: runs/re1000_dx0.005, if there)")
     args = ap.parse_args()
     report: dict = {"cells": args.cells, "radii_over_R": RADII, "lbm": {}, "convergence": {}}
-    for re, end in END.items():
+    for re_int, checked in CHECKED.items():
+        re = float(re_int)
+        end = load_case(ROOT / "cases" / f"cavity_cylinder_re{re_int}.toml").time.end
         for wall in WALLS:
             rows = []
             for n in args.cells:
@@ -58,8 +59,7 @@ def main() -> None:
                 print(json.dumps({"re": re, "wall": wall, **row}), flush=True)
             key = f"re{re:g}_{wall}"
             report["lbm"][key] = rows
-            k = CHECKED[re]
-            report["convergence"][key] = grid_convergence([x[k] for x in rows], [1.0 / n for n in args.cells])
+            report["convergence"][key] = grid_convergence([x[checked] for x in rows], [1.0 / n for n in args.cells])
     sph_dir = args.sph or args.runs / "re1000_dx0.005"
     if (sph_dir / "particles.vtkhdf").exists():
         t, swirl = sph_swirl(sph_dir)
@@ -83,20 +83,20 @@ def figure(rep: dict, path: Path) -> None:
     styles = {"staircase": ("tab:blue", "s"), "bouzidi": ("tab:orange", "o")}
     for wall, (colour, marker) in styles.items():
         rows = rep["lbm"][f"re1000_{wall}"]
-        label = "lbmpy, staircase wall" if wall == "staircase" else "lbmpy, interpolated wall"
-        a.plot([0.2 * x["cells"] for x in rows], [-x["cm"] for x in rows], marker=marker, color=colour, label=label)
+        a.plot([0.2 * x["cells"] for x in rows], [-x["cm"] for x in rows], marker=marker, color=colour,
+               label=f"lbmpy, {WALL_LABELS[wall]} wall")
         ext = rep["convergence"][f"re1000_{wall}"]["extrapolated"]
         if ext is not None:
             a.axhline(-ext, color=colour, lw=0.8, ls="--")
-    sph = []
+    # SPH moments by particle spacings per diameter: the ladder of results.json, and this report's run
+    sph = {}
     results = HERE / "results.json"
     if results.exists():
-        sph = [(0.2 / s["spacing"], s["cm"]) for s in json.loads(results.read_text()).get("re1000", {}).get("sph", [])]
+        sph = {round(0.2 / s["spacing"], 6): s["cm"] for s in json.loads(results.read_text()).get("re1000", {}).get("sph", [])}
     if "sph" in rep:
-        sph = [x for x in sph if abs(x[0] - 0.2 / rep["sph"]["spacing"]) > 1e-9] + [(0.2 / rep["sph"]["spacing"], rep["sph"]["cm"])]
+        sph[round(0.2 / rep["sph"]["spacing"], 6)] = rep["sph"]["cm"]
     if sph:
-        sph.sort()
-        a.plot([d for d, _ in sph], [-c for _, c in sph], marker="^", color="tab:green", label="SPH-DFIB")
+        a.plot(sorted(sph), [-sph[d] for d in sorted(sph)], marker="^", color="tab:green", label="SPH-DFIB")
     ref = rep["convergence"]["re1000_staircase"]["extrapolated"]
     a.fill_between([0, 110], -0.95 * ref, -1.05 * ref, color="0.85", label="reference +- 5 %")
     a.set_xlim(0, 110)
@@ -106,8 +106,8 @@ def figure(rep: dict, path: Path) -> None:
     a.legend(fontsize=8, loc="lower right")
     radii = rep["radii_over_R"]
     stair = rep["lbm"]["re1000_staircase"][-1]["swirl"]
-    for name, rows, colour in (("lbmpy, interpolated wall", rep["lbm"]["re1000_bouzidi"], "tab:orange"),
-                               ("lbmpy, staircase wall", rep["lbm"]["re1000_staircase"][:-1], "tab:blue")):
+    for name, rows, colour in ((f"lbmpy, {WALL_LABELS['bouzidi']} wall", rep["lbm"]["re1000_bouzidi"], "tab:orange"),
+                               (f"lbmpy, {WALL_LABELS['staircase']} wall", rep["lbm"]["re1000_staircase"][:-1], "tab:blue")):
         for x, ls in zip(rows[::-1], ("-", "--", ":")):
             b.plot(radii, [100 * (s / r - 1) for s, r in zip(x["swirl"], stair)], ls=ls, color=colour,
                    label=f"{name}, {x['cells']}^2")
@@ -133,22 +133,21 @@ def markdown(rep: dict) -> str:
              "|---|---|" + "---|" * len(cells) + "---|---|---|"]
     for key, rows in rep["lbm"].items():
         re, wall = key.split("_", 1)
-        wall = "interpolated" if wall == "bouzidi" else wall
-        k = "cx" if re == "re100" else "cm"
+        k = CHECKED[int(re[2:])]
         g = rep["convergence"][key]
         values = " | ".join(f"{x[k]:.6g}" for x in rows)
         if g["p"] is None:
-            lines.append(f"| {re[2:]} | {wall} | {values} | {g['convergence']} | | |")
+            lines.append(f"| {re[2:]} | {WALL_LABELS[wall]} | {values} | {g['convergence']} | | |")
         else:
-            lines.append(f"| {re[2:]} | {wall} | {values} | {g['p']:.2f} | {g['extrapolated']:.6g} | {g['gci_fine']:.2%} |")
+            lines.append(f"| {re[2:]} | {WALL_LABELS[wall]} | {values} | {g['p']:.2f} | {g['extrapolated']:.6g} "
+                         f"| {g['gci_fine']:.2%} |")
     ref = rep["lbm"]["re1000_staircase"][-1]["swirl"]
     lines += ["", f"Re = 1000: mean swirl <u_theta>/U at t = 50 on circles about the cylinder centre, and its "
               f"difference from the staircase at {cells[-1]}^2:", "",
               "| solver | " + " | ".join(f"r = {r:g} R" for r in rep["radii_over_R"]) + " | C_M |",
               "|---|" + "---|" * len(rep["radii_over_R"]) + "---|"]
-    rows = [(f"lbmpy {wall}, {x['cells']}^2", x["swirl"], x["cm"])
-            for key, wall in (("re1000_staircase", "staircase"), ("re1000_bouzidi", "interpolated"))
-            for x in rep["lbm"][key]]
+    rows = [(f"lbmpy {WALL_LABELS[wall]}, {x['cells']}^2", x["swirl"], x["cm"])
+            for wall in WALLS for x in rep["lbm"][f"re1000_{wall}"]]
     if "sph" in rep:
         rows.append((f"SPH-DFIB, dx = 1/{1 / rep['sph']['spacing']:.0f}", rep["sph"]["swirl"], rep["sph"]["cm"]))
     for name, sw, cm in rows:
