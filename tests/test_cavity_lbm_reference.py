@@ -3,6 +3,7 @@ distances of its interpolated bounce-back cylinder, and (with lbmpy installed, -
 momentum-exchange loads against lbmpy's."""
 
 import importlib.util
+import math
 import sys
 from pathlib import Path
 
@@ -97,3 +98,39 @@ def test_the_link_sums_give_lbmpys_force_and_the_interpolated_wall_runs(lbm_in_c
     # the interpolated wall at 64^2 (D = 13 cells) to t = 10: the Re = 100 C_x of the staircase
     # at 512^2 (-0.3239, validation/cavity_cylinder/README.md) within 3 %
     assert abs(r["cx"] / -0.3239 - 1) < 0.03
+
+
+def test_a_negative_lid_ramp_is_refused():
+    lbm = _module()
+    with pytest.raises(ValueError, match="lid_ramp must be >= 0"):
+        lbm.cavity_with_cylinder(1000.0, 32, lid_ramp=-1.0)
+
+
+@pytest.mark.slow
+def test_the_ramped_lid_follows_the_sph_lid_speed_then_holds(lbm_in_child):
+    """Every step of the ramp runs alone at u_lat (1 - cos(pi t_mid / T))/2, t_mid its middle; after
+    it the lid holds u_lat and the runs go back to the 1 % chunks at which the loads are sampled."""
+    pytest.importorskip("lbmpy")
+    r = lbm_in_child(
+        "import json, lbm_reference as lbm\n"
+        "calls = []\n"
+        "build = lbm.cavity_with_cylinder\n"
+        "def recording(*a, **k):\n"
+        "    step, *rest = build(*a, **k)\n"
+        "    run = step.run\n"
+        "    def run_and_record(n):\n"
+        "        calls.append((n, step.kernel_params[lbm.LID_SPEED]))\n"
+        "        run(n)\n"
+        "    step.run = run_and_record\n"
+        "    return (step, *rest)\n"
+        "lbm.cavity_with_cylinder = recording\n"
+        "res = lbm.run_lbm(100.0, 32, 2.5, lid_ramp=1.0)\n"
+        "print(json.dumps({'calls': calls, 't': res['t'], 'steps': res['steps']}))\n",
+        SCRIPT.parent)
+    u_lat, per_unit = 0.05, 32 / 0.05  # 640 steps per unit time
+    ramp = r["calls"][:640]
+    expected = [0.5 * u_lat * (1 - math.cos(math.pi * (k + 0.5) / per_unit)) for k in range(640)]
+    assert [n for n, _ in ramp] == [1] * 640
+    assert [u for _, u in ramp] == pytest.approx(expected, rel=1e-14, abs=1e-18)
+    assert r["calls"][640:] == [[16, u_lat]] * 60 and r["steps"] == 1600
+    assert r["t"] == pytest.approx([0.025 * (k + 1) for k in range(100)], rel=1e-12)

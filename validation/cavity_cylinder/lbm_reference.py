@@ -22,6 +22,11 @@ Two treatments of the cylinder's wall (``--wall``):
   crosses the circle (the fraction q of the link, from ``_wall_distance``): second order in the
   wall position, a body-fitted no-slip surface on a Cartesian grid.
 
+The lid starts impulsively, as lbmpy's scenario has it. ``lid_ramp`` > 0 (``--lid-ramp``) gives it the
+SPH case's start instead, u = u_lat (1 - cos(pi t / T))/2 up to t = T (its ``ramp_time``): the lid
+speed is then a kernel parameter of the boundary, set every step of the ramp. At Re = 1000 the
+start does not matter by t = 50 (`steady_check.py`), so the recorded results keep lbmpy's own.
+
     python validation/cavity_cylinder/lbm_reference.py --re 100 --cells 128 256
     python validation/cavity_cylinder/lbm_reference.py --re 1000 --wall bouzidi --cache validation/cavity_cylinder/runs
 """
@@ -30,6 +35,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import time
 from pathlib import Path
@@ -83,7 +89,7 @@ def _loads_on(step, boundary, centre: float) -> tuple[float, float, float]:
     from lbmpy.advanced_streaming.utility import AccessPdfValues, Timestep
 
     bh = step.boundary_handling
-    bh()
+    bh(**step.kernel_params)  # the lid speed, where it is a parameter (lid_ramp)
     dh = bh._data_handling
     ghost = dh.ghost_layers_of_field(bh.flag_interface.flag_field_name)
     stencil = bh._lb_method.stencil
@@ -113,16 +119,26 @@ def _loads_on(step, boundary, centre: float) -> tuple[float, float, float]:
     return fx, fy, moment
 
 
-def cavity_with_cylinder(re: float, cells: int, u_lat: float = 0.05, wall: str = "staircase"):
+#: the boundary kernel parameter that holds the lid speed during a ramp
+LID_SPEED = "u_lid"
+
+
+def cavity_with_cylinder(re: float, cells: int, u_lat: float = 0.05, wall: str = "staircase",
+                         lid_ramp: float = 0.0):
     """The lbmpy time step of the cavity with its cylinder (``wall``: one of WALLS), the cylinder
-    boundary object, and the centre (in cells); with the relaxation rate and method used."""
+    boundary object, and the centre (in cells); with the relaxation rate and method used. With
+    ``lid_ramp`` > 0 the lid speed is the kernel parameter LID_SPEED (set to u_lat here), which
+    ``run_lbm`` ramps."""
     if wall not in WALLS:
         raise ValueError(f"wall must be one of {', '.join(WALLS)}, not {wall!r}")
+    if not lid_ramp >= 0.0:
+        raise ValueError(f"lid_ramp must be >= 0 (in L/U; 0 starts the lid impulsively), not {lid_ramp!r}")
     # lbmpy is imported only here: it is the [validation] extra, and loading its kernels
     # (compiled with -Ofast) sets flush-to-zero for the whole process
     from lbmpy import LBMConfig, Method, Stencil
     from lbmpy.boundaries import NoSlip, NoSlipLinearBouzidi
     from lbmpy.scenarios import create_lid_driven_cavity
+    import sympy as sp
 
     nu = u_lat * cells / re
     omega = 1.0 / (3.0 * nu + 0.5)
@@ -131,7 +147,10 @@ def cavity_with_cylinder(re: float, cells: int, u_lat: float = 0.05, wall: str =
     # incompressible one); SRT keeps the incompressible equilibrium of the Re = 100 results
     cfg = LBMConfig(stencil=Stencil.D2Q9, method=method, relaxation_rate=omega,
                     compressible=method == Method.CUMULANT)
-    step = create_lid_driven_cavity(domain_size=(cells, cells), lbm_config=cfg, lid_velocity=u_lat)
+    lid = sp.Symbol(LID_SPEED) if lid_ramp > 0.0 else u_lat
+    step = create_lid_driven_cavity(domain_size=(cells, cells), lbm_config=cfg, lid_velocity=lid)
+    if lid_ramp > 0.0:
+        step.kernel_params[LID_SPEED] = u_lat
     r, c = 0.5 * DIAMETER * cells, 0.5 * cells
     cylinder = NoSlip("cylinder") if wall == "staircase" else NoSlipLinearBouzidi(
         "cylinder", init_wall_distance=_wall_distance(c, r))
@@ -145,23 +164,34 @@ def _suffix(wall: str) -> str:
 
 
 def run_lbm(re: float, cells: int, t_end: float, u_lat: float = 0.05, wall: str = "staircase",
-            field_path: Path | None = None) -> dict:
+            field_path: Path | None = None, lid_ramp: float = 0.0) -> dict:
     """Force and moment coefficients on the cylinder; ``t_end`` in units of L/U (cavity side, lid
     speed). C = F / (0.5 rho u^2 D), C_M = M / (0.5 rho u^2 D^2), M about the centre,
     counter-clockwise positive. With ``field_path``, the velocity field at ``t_end`` is written
-    there as well (the ``cached_lbm_field`` format)."""
-    step, cylinder, c, omega, method = cavity_with_cylinder(re, cells, u_lat, wall)
+    there as well (the ``cached_lbm_field`` format). ``lid_ramp``: the lid's start (module
+    docstring)."""
+    step, cylinder, c, omega, method = cavity_with_cylinder(re, cells, u_lat, wall, lid_ramp)
     n_steps = int(round(t_end * cells / u_lat))
     chunk = max(1, n_steps // 100)
+    # the ramp, one step at a time, at the speed of the step's middle (as the SPH lid's)
+    ramp_steps = min(int(math.ceil(lid_ramp * cells / u_lat)), n_steps) if lid_ramp > 0.0 else 0
     scale = 0.5 * u_lat**2 * DIAMETER * cells
     scale_moment = scale * DIAMETER * cells
     t, cx, cy, cm = [], [], [], []
     t0 = time.perf_counter()
     done = 0
     while done < n_steps:
-        n = min(chunk, n_steps - done)
+        n = min(chunk - done % chunk, n_steps - done)
+        if done < ramp_steps:
+            t_mid = (done + 0.5) * u_lat / cells
+            step.kernel_params[LID_SPEED] = u_lat * 0.5 * (1.0 - math.cos(math.pi * min(t_mid / lid_ramp, 1.0)))
+            n = 1
+        elif ramp_steps:
+            step.kernel_params[LID_SPEED] = u_lat
         step.run(n)
         done += n
+        if done % chunk and done < n_steps:
+            continue
         fx, fy, moment = _loads_on(step, cylinder, c)
         t.append(done * u_lat / cells)
         cx.append(fx / scale)
@@ -173,6 +203,7 @@ def run_lbm(re: float, cells: int, t_end: float, u_lat: float = 0.05, wall: str 
         _write_field(step, u_lat, field_path)
     last = slice(int(0.9 * len(t)), None)
     return {"re": re, "cells": cells, "u_lat": u_lat, "omega": omega, "method": method.name, "wall": wall,
+            "lid_ramp": lid_ramp,
             "steps": done, "t_end": t[-1], "wall_seconds": time.perf_counter() - t0,
             "cx": float(np.mean(cx[last])), "cy": float(np.mean(cy[last])), "cm": float(np.mean(cm[last])),
             "cx_drift_last_10pct": float(cx[-1] - cx[last][0]), "cm_drift_last_10pct": float(cm[-1] - cm[last][0]),
@@ -230,11 +261,15 @@ def main() -> None:
                     help="the cylinder's no-slip treatment (module docstring)")
     ap.add_argument("--cache", type=Path, default=None,
                     help="keep each result as JSON in this folder and reuse it (compare.py uses runs/)")
+    ap.add_argument("--lid-ramp", type=float, default=0.0,
+                    help="start the lid over this time (L/U) as the SPH case does; 0: impulsively (module docstring)")
     args = ap.parse_args()
+    if args.lid_ramp and args.cache:
+        ap.error("--lid-ramp runs are not cached (the cache names the impulsive start); leave out --cache")
     end = args.end or (20.0 if args.re <= 200 else 50.0)
     for n in args.cells:
         r = (cached_run_lbm(args.re, n, end, args.cache, args.wall) if args.cache
-             else run_lbm(args.re, n, end, wall=args.wall))
+             else run_lbm(args.re, n, end, wall=args.wall, lid_ramp=args.lid_ramp))
         print(json.dumps({k: v for k, v in r.items() if not k.endswith("history") and k != "t"}), flush=True)
 
 
