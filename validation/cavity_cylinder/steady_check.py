@@ -1,7 +1,7 @@
-"""Four more candidates for the Re = 1000 moment gap: the lid's start, the reference's Mach number,
-the SPH background pressure, and the end time of the comparison.
+"""More candidates for the Re = 1000 moment gap: the lid's start, the reference's Mach number, the
+SPH background pressure, the body's treatment, and the end time of the comparison.
 
-    python validation/cavity_cylinder/steady_check.py      # about 25 min on 2 cores after compare.py --re 1000
+    python validation/cavity_cylinder/steady_check.py      # about 50 min on 2 cores after compare.py --re 1000
 
 The recorded comparison (compare.py) stops both solvers at t = 50 and compares C_M over its last
 10 %. The SPH moment at D/dx = 40 is 6.2 % below the reference there, and the flow within half a
@@ -17,6 +17,10 @@ to t = 50"). What this script measures, each against the same solver without the
   puts a mean pressure of about 1.4 rho U^2 into the symmetric pressure gradient, whose
   zeroth-order error on disordered particles scales with it. dx = 1/100 with
   ``numerics.background_pressure = 3``.
+- **the body's treatment.** dx = 1/100 with the body particles' viscous velocity extended
+  through the surface with the fluid's fitted normal gradient (``numerics.body_viscous_velocity =
+  "gradient"``) instead of Adami's mirror, and with the smoothed volume of solid
+  (``numerics.body_eta = "smoothed"``), which also forces the fluid within dx/2 of the surface.
 - **the end time.** Both solvers still creep at t = 50. Both continued to t = 100: lbmpy 256^2
   (interpolated wall) and SPH dx = 1/100, extended from a copy of the recorded run (the
   solver code is unchanged since that run, so the extension continues it as the recorded code
@@ -127,6 +131,15 @@ def main() -> None:
     run_or_reuse(load_case(CASE, [f"numerics.spacing={DX!r}", "numerics.background_pressure=3.0"]), out,
                  label="SPH dx = 0.01, p_b = 3")
     rows.append(sph_row(f"dx = 1/{1 / DX:.0f}, background pressure 3 rho U^2", out))
+
+    # the body's treatment at dx = 1/100: the viscous velocity of its particles, and its volume of solid
+    for overrides, label in ((["numerics.body_viscous_velocity='gradient'"],
+                              "body particles' viscous velocity extended with the fitted normal gradient"),
+                             (["numerics.body_eta='smoothed'"], "smoothed volume of solid (fluid within dx/2 forced)")):
+        name = overrides[0].split(".")[1].replace("=", "_").replace("'", "")
+        out = runs / "steady" / f"dx{DX:g}_{name}"
+        run_or_reuse(load_case(CASE, [f"numerics.spacing={DX!r}", *overrides]), out, label=f"SPH dx = 0.01, {name}")
+        rows.append(sph_row(f"dx = 1/{1 / DX:.0f}, {label}", out))
 
     # the end time: both to t = 100
     lbm100 = cached_run_lbm(1000.0, 256, 100.0, runs, WALL)
