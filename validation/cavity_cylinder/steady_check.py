@@ -1,7 +1,8 @@
 """More candidates for the Re = 1000 moment gap: the lid's start, the reference's Mach number, the
-SPH background pressure, the body's treatment, and the end time of the comparison.
+SPH background pressure, the body's treatment, the kernel's width, and the end time of the
+comparison.
 
-    python validation/cavity_cylinder/steady_check.py      # about 50 min on 2 cores after compare.py --re 1000
+    python validation/cavity_cylinder/steady_check.py      # about 65 min on 2 cores after compare.py --re 1000
 
 The recorded comparison (compare.py) stops both solvers at t = 50 and compares C_M over its last
 10 %. The SPH moment at D/dx = 40 is 6.2 % below the reference there, and the flow within half a
@@ -21,6 +22,8 @@ to t = 50"). What this script measures, each against the same solver without the
   through the surface with the fluid's fitted normal gradient (``numerics.body_viscous_velocity =
   "gradient"``) instead of Adami's mirror, and with the smoothed volume of solid
   (``numerics.body_eta = "smoothed"``), which also forces the fluid within dx/2 of the surface.
+- **the kernel's width.** dx = 1/100 with h/dx = 1.5 instead of the case's 2 (a support of 3
+  spacings instead of 4, about 27 neighbours instead of 50).
 - **the end time.** Both solvers still creep at t = 50. Both continued to t = 100: lbmpy 256^2
   (interpolated wall) and SPH dx = 1/100, extended from a copy of the recorded run (the
   solver code is unchanged since that run, so the extension continues it as the recorded code
@@ -132,11 +135,13 @@ def main() -> None:
                  label="SPH dx = 0.01, p_b = 3")
     rows.append(sph_row(f"dx = 1/{1 / DX:.0f}, background pressure 3 rho U^2", out))
 
-    # the body's treatment at dx = 1/100: the viscous velocity of its particles, and its volume of solid
+    # the body's treatment at dx = 1/100: the viscous velocity of its particles, and its volume of
+    # solid; and the kernel's width at the same spacing
     for overrides, label in ((["numerics.body_viscous_velocity='gradient'"],
                               "body particles' viscous velocity extended with the fitted normal gradient"),
-                             (["numerics.body_eta='smoothed'"], "smoothed volume of solid (fluid within dx/2 forced)")):
-        name = overrides[0].split(".")[1].replace("=", "_").replace("'", "")
+                             (["numerics.body_eta='smoothed'"], "smoothed volume of solid (fluid within dx/2 forced)"),
+                             (["numerics.h_over_dx=1.5"], "h/dx = 1.5 instead of 2")):
+        name = overrides[0].split(".", 1)[1].replace("=", "_").replace("'", "")
         out = runs / "steady" / f"dx{DX:g}_{name}"
         run_or_reuse(load_case(CASE, [f"numerics.spacing={DX!r}", *overrides]), out, label=f"SPH dx = 0.01, {name}")
         rows.append(sph_row(f"dx = 1/{1 / DX:.0f}, {label}", out))
