@@ -69,16 +69,20 @@ def batch_standard_error(c: np.ndarray, batches: int = BATCHES) -> float:
     return float(np.std(means, ddof=1) / np.sqrt(batches))
 
 
-def sph_coefficients(out: Path) -> dict:
+def coefficient_series(out: Path) -> tuple[np.ndarray, dict]:
+    """(t, {"cx", "cy", "cm"}): the cylinder's coefficient histories of the run in ``out``."""
     run = open_run(out)
     ts = run.timeseries()
-    t = np.asarray(ts["t"])
-    last = t >= 0.9 * t[-1]
     # C_M = M / (0.5 rho0 U^2 L^2) with the body's own reference velocity and length, those of its C_x
     body = next(b for b in build_bodies(run.case) if b.name == "cylinder")
     q = 0.5 * body.reference_velocity**2 * body.reference_length**2
-    series = {"cx": np.asarray(ts["cylinder_Cx"]), "cy": np.asarray(ts["cylinder_Cy"]),
-              "cm": np.asarray(ts["cylinder_Mz"]) / q}
+    return np.asarray(ts["t"]), {"cx": np.asarray(ts["cylinder_Cx"]), "cy": np.asarray(ts["cylinder_Cy"]),
+                                 "cm": np.asarray(ts["cylinder_Mz"]) / q}
+
+
+def sph_coefficients(out: Path) -> dict:
+    t, series = coefficient_series(out)
+    last = t >= 0.9 * t[-1]
     res = {}
     for k, series_k in series.items():
         c = series_k[last]

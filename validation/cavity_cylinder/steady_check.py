@@ -42,11 +42,12 @@ import shutil
 from pathlib import Path
 
 import numpy as np
-from compare import sph_coefficients
+from compare import coefficient_series, sph_coefficients
 from diagnose import RADII, lbm_swirl, sph_swirl
 from lbm_reference import cached_lbm_field, cached_run_lbm, run_lbm
 
 from sphdfib import load_case, open_run
+from sphdfib.io.atomic import atomic_write_text
 from sphdfib.sweep import run_or_reuse
 
 HERE = Path(__file__).resolve().parent
@@ -57,14 +58,12 @@ WALL = "bouzidi"
 
 
 def cached(path: Path, compute) -> dict:
-    """``compute()`` kept as JSON at ``path`` (written whole, then renamed) and reused."""
+    """``compute()`` kept as JSON at ``path`` and reused."""
     if path.exists():
         return json.loads(path.read_text())
     r = compute()
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(r))
-    tmp.replace(path)
+    atomic_write_text(path, json.dumps(r))
     return r
 
 
@@ -74,8 +73,9 @@ def lbm_row(label: str, r: dict, field: dict) -> dict:
             "wall_seconds": r["wall_seconds"]}
 
 
-def lbm_variant(runs: Path, name: str, cells: int, t_end: float, **kw) -> dict:
-    """An lbmpy run that the standard cache does not name (another u_lat or lid start)."""
+def lbm_variant(runs: Path, name: str, cells: int, t_end: float, **kw) -> tuple[dict, dict]:
+    """An lbmpy run that the standard cache does not name (another u_lat or lid start): its result
+    and its final field."""
     field_path = runs / "steady" / f"lbm_field_{name}.npz"
     r = cached(runs / "steady" / f"lbm_{name}.json",
                lambda: run_lbm(1000.0, cells, t_end, wall=WALL, field_path=field_path, **kw))
@@ -96,7 +96,8 @@ def sph_extended(runs: Path, end: float) -> Path:
     out = runs / "steady" / f"dx{DX:g}_t{end:g}"
     recorded = runs / f"re1000_dx{DX:g}"
     if not out.exists() and (recorded / "provenance.json").exists():
-        shutil.copytree(recorded, out, ignore=shutil.ignore_patterns("figures"))
+        # the post-processing of the run to t = 50 is left behind: it would describe the wrong run
+        shutil.copytree(recorded, out, ignore=shutil.ignore_patterns("figures", "summary.json"))
     run_or_reuse(load_case(CASE, [f"numerics.spacing={DX!r}", f"time.end={end!r}"]), out,
                  label=f"SPH dx = {DX:g} to t = {end:g}")
     return out
@@ -152,11 +153,10 @@ def main() -> None:
     out100 = sph_extended(runs, 100.0)
     rows.append(sph_row(f"dx = 1/{1 / DX:.0f} to t = 100", out100))
     ends = (50.0, 60.0, 70.0, 80.0, 90.0, 100.0)
-    ts = open_run(out100).timeseries()
-    q = 0.5 * 1.0**2 * 0.2**2
+    t, series = coefficient_series(out100)
     history = {"ends": ends,
                "lbm_256": window_means(lbm100["t"], lbm100["cm_history"], ends),
-               "sph_dx0.01": window_means(ts["t"], np.asarray(ts["cylinder_Mz"]) / q, ends)}
+               "sph_dx0.01": window_means(t, series["cm"], ends)}
 
     (HERE / "steady_check.json").write_text(json.dumps({"radii_over_R": RADII, "rows": rows, "cm_history": history},
                                                         indent=2) + "\n")
