@@ -53,6 +53,8 @@ BAD = [
     ("numerics.spacing='a'", "numerics.spacing"),
     ("numerics.typo=1", "numerics.typo: unknown key"),
     ("walls.top.velocity=[0.0, 1.0]", "walls.top.velocity must be tangential"),
+    ("walls.top.profile='parabolic'", "walls.top.profile"),
+    ("walls.top.profile='regularised'", "walls.top.profile = 'regularised' needs the wall to end at two corners"),
     ("numerics.density_diffusion='foo'", "numerics.density_diffusion"),
     ("time.end=0", "time.end"),
 ]

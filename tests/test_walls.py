@@ -127,3 +127,40 @@ def test_continuity_next_to_a_wall_along_which_the_flow_stretches(mode):
         np.testing.assert_allclose(rate, -1.0, atol=2e-3)
     else:
         assert np.abs(rate + 1.0).max() > 0.5
+
+
+@pytest.mark.parametrize("profile", ["uniform", "regularised"])
+def test_the_lid_carries_its_profile_through_the_ramp_and_after(profile):
+    """walls.top.profile: the lid particles move at velocity x ramp(t) x 16 s^2 (1 - s)^2, s = x/L,
+    for the regularised lid (at velocity x ramp(t) for the uniform one); the corner blocks, owned by
+    the side walls, and the other walls stay at rest. The corrector uses u_s at t^{n+1}, so after a
+    step to t the lid holds its velocity at t."""
+    case = load_case(CASES / "cavity_re100.toml", ["numerics.spacing=0.05", "walls.top.ramp_time=0.05",
+                                                   f"walls.top.profile='{profile}'"])
+    sim = Simulation(case)
+    ps = sim.ps
+    top = case.walls.top
+
+    def expected(x):
+        share = np.ones_like(x) if profile == "uniform" else 16.0 * x**2 * (1.0 - x) ** 2
+        return top.velocity[0] * top.speed_factor(sim.t) * share
+
+    lid = (ps.kind == WALL) & (ps.body == 1)
+    assert np.all(ps.us[lid] == 0.0)  # the ramp starts from rest
+    seen = []
+    while sim.t < 2.0 * top.ramp_time:
+        sim.advance()
+        lid = (ps.kind == WALL) & (ps.body == 1)  # the step reorders the particles
+        assert ps.us[lid] == pytest.approx(expected(ps.x[lid]), rel=1e-13, abs=1e-15)
+        assert np.all(ps.vs[lid] == 0.0)
+        assert np.all(ps.us[(ps.kind == WALL) & (ps.body != 1)] == 0.0)
+        seen.append(ps.us[lid].max())
+    assert 0.0 < seen[0] < seen[-1]
+    if profile == "regularised":
+        # the lid spans 0 < x < 1 at the particles' half-spacing offsets: its fastest particles sit
+        # dx/2 from the middle, and its slowest one dx/2 from each corner
+        x = np.sort(ps.x[lid])
+        assert seen[-1] == pytest.approx(16.0 * 0.475**2 * 0.525**2, rel=1e-12)
+        assert x[0] == pytest.approx(0.025) and expected(x[:1])[0] == pytest.approx(16 * 0.025**2 * 0.975**2)
+    else:
+        assert seen[-1] == pytest.approx(1.0, rel=1e-12)

@@ -13,6 +13,8 @@ import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
+import numpy as np
+
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 Vector = tuple[float, float]
@@ -56,6 +58,19 @@ class Wall(_Model):
     velocity: Vector = Field((0.0, 0.0), description="wall (or lid) velocity; must be tangential")
     ramp_time: Annotated[float, Field(ge=0.0)] = Field(
         0.0, description="the wall speed rises smoothly from 0 over this time (0: impulsive start)")
+    profile: Literal["uniform", "regularised"] = Field(
+        "uniform", description="the wall velocity along the wall: uniform, or regularised, velocity times "
+        "16 s^2 (1 - s)^2 with s the fraction of the wall's length from its first corner (the regularised "
+        "lid of Shen 1991, J. Comput. Phys. 95, 228: no velocity jump at the corners)")
+
+    def profile_factor(self, s: np.ndarray) -> np.ndarray:
+        """The profile's share of the wall velocity at the fractions ``s`` of the wall's length (0 and
+        1 at its corners; the corner blocks, beyond them, take 0 in the regularised profile)."""
+        s = np.asarray(s, dtype=float)
+        if self.profile == "uniform":
+            return np.ones_like(s)
+        inside = (s > 0.0) & (s < 1.0)
+        return np.where(inside, 16.0 * s**2 * (1.0 - s) ** 2, 0.0)
 
     def speed_factor(self, t: float) -> float:
         """Smooth start (1 - cos(pi t/T))/2 for t < T, then 1: avoids the acoustic shock of an
@@ -380,6 +395,9 @@ class Case(_Model):
             normal = wall.velocity[1] if side in ("bottom", "top") else wall.velocity[0]
             if normal != 0.0:
                 raise ValueError(f"walls.{side}.velocity must be tangential to the wall (normal component 0)")
+            if wall.profile != "uniform" and (d.periodic_x if side in ("bottom", "top") else d.periodic_y):
+                raise ValueError(f"walls.{side}.profile = '{wall.profile}' needs the wall to end at two corners; "
+                                 f"the domain is periodic along it (use 'uniform')")
         if d.fill_height is not None:
             if d.fill_height > d.height:
                 raise ValueError(f"domain.fill_height = {d.fill_height:g} exceeds domain.height = {d.height:g}")

@@ -85,6 +85,15 @@ def wall_blocks(case: Case) -> list[tuple[str, np.ndarray, np.ndarray]]:
     return blocks
 
 
+def wall_profile(case: Case, side: str, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The share of ``walls.<side>.velocity`` that the wall particles at (x, y) carry: its
+    ``profile`` at their fraction of the wall's length (along x for bottom and top, along y for
+    left and right)."""
+    d = case.domain
+    s = x / d.length if side in ("bottom", "top") else y / d.height
+    return getattr(case.walls, side).profile_factor(s)
+
+
 def initial_velocity(case: Case, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Initial (u, v, p) of the fluid from the named initial condition."""
     f = case.fluid
@@ -151,12 +160,12 @@ def build_particles(case: Case, bodies: list[Body] | None = None) -> ParticleSet
     groups = [np.full(xf.size, -1)]
     for side, xw, yw in wall_blocks(case):
         wall = getattr(case.walls, side)
-        vel = np.array(wall.velocity) * wall.speed_factor(0.0)
+        share = wall.speed_factor(0.0) * wall_profile(case, side, xw, yw)
         groups.append(np.full(xw.size, WALL_SIDES.index(side)))
         xs.append(xw)
         ys.append(yw)
-        us_.append(np.full(xw.size, vel[0]))
-        vs_.append(np.full(xw.size, vel[1]))
+        us_.append(share * wall.velocity[0])
+        vs_.append(share * wall.velocity[1])
         kinds.append(np.full(xw.size, WALL))
     n_no_body = sum(a.size for a in xs)
     vols = [np.full(n_no_body, dx * dx)]

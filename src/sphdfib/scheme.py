@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from .bodies import surface_offset
 from .case import Case
 from .dfib import BodyLoad, body_load, rigid_body_kinematics, smoothed_fluid_eta, state_array, virtual_force_sums
-from .geometry import WALL_SIDES, build_bodies, cell_grid
+from .geometry import WALL_SIDES, build_bodies, cell_grid, wall_profile
 from .integrate import continuity_velocity, predict_and_force, update_density_and_drift
 from .kernels import kernel_alpha, wendland_c2
 from .neighbours import CellGrid
@@ -231,10 +231,10 @@ class DeltaSPHScheme:
             wall = getattr(self.case.walls, side)
             if wall is None or wall.ramp_time <= 0.0 or t > wall.ramp_time + 1e-12 * wall.ramp_time:
                 continue
-            s = wall.speed_factor(t)
             mask = (ps.kind == WALL) & (ps.body == index)
-            ps.us[mask] = s * wall.velocity[0]
-            ps.vs[mask] = s * wall.velocity[1]
+            share = wall.speed_factor(t) * wall_profile(self.case, side, ps.x[mask], ps.y[mask])
+            ps.us[mask] = share * wall.velocity[0]
+            ps.vs[mask] = share * wall.velocity[1]
 
     def step(self, ps: ParticleSet, t: float, dt: float) -> None:
         """Advance the particle set from t to t + dt."""
