@@ -134,3 +134,56 @@ def test_the_ramped_lid_follows_the_sph_lid_speed_then_holds(lbm_in_child):
     assert [u for _, u in ramp] == pytest.approx(expected, rel=1e-14, abs=1e-18)
     assert r["calls"][640:] == [[16, u_lat]] * 60 and r["steps"] == 1600
     assert r["t"] == pytest.approx([0.025 * (k + 1) for k in range(100)], rel=1e-12)
+
+
+def test_the_regularised_lid_sets_each_link_where_it_crosses_the_lid():
+    """u_lat 16 s^2 (1 - s)^2 at s = x/N of the point where a link from a fluid cell centre meets
+    the lid (half-way along it: the bounce-back's wall), as the SPH lid's profile."""
+    lbm = _module()
+    n, ghost = 16, 1
+    rows = [(i + ghost, n - 1 + ghost, d, 0.0, 0.0) for i in range(n)
+            for d, (cx, cy) in enumerate(D2Q9) if cy == 1 and 0 <= i + cx < n]
+    links = np.array(rows, dtype=[("x", np.int32), ("y", np.int32), ("dir", np.int32), ("vel_0", np.float64),
+                                  ("vel_1", np.float64)])
+    lbm._regularised_lid(0.05, n)(_BoundaryData(links, ghost, D2Q9))
+    s = (links["x"] - ghost + 0.5 + 0.5 * np.array(D2Q9)[links["dir"], 0]) / n
+    assert links["vel_0"] == pytest.approx(0.05 * 16.0 * s**2 * (1.0 - s) ** 2, rel=1e-14)
+    assert np.all(links["vel_1"] == 0.0)
+    # the straight link from the middle cells: s = (7.5, 8.5)/16, and the diagonals that meet at x = 8
+    middle = links[(links["x"] - ghost == 8) & (links["dir"] == 5)]  # (-1, 1): crosses at s = 8/16
+    assert middle["vel_0"] == pytest.approx([0.05])
+
+
+def test_an_unknown_or_ramped_lid_profile_is_refused():
+    lbm = _module()
+    with pytest.raises(ValueError, match="lid_profile must be one of uniform, regularised"):
+        lbm.cavity_with_cylinder(1000.0, 32, lid_profile="parabolic")
+    with pytest.raises(ValueError, match="starts impulsively; lid_ramp must be 0"):
+        lbm.cavity_with_cylinder(1000.0, 32, lid_ramp=1.0, lid_profile="regularised")
+
+
+def test_the_regularised_lid_is_the_lid_row_of_lbmpys_boundary(lbm_in_child):
+    """Built by lbmpy: the lid's links carry the profile, and the corner cells stay no-slip (the
+    side walls own them, as in lbmpy's own scenario)."""
+    pytest.importorskip("lbmpy")
+    r = lbm_in_child(
+        "import json, numpy as np, lbm_reference as lbm\n"
+        "step, *_ = lbm.cavity_with_cylinder(1000.0, 32, lid_profile='regularised')\n"
+        "bh = step.boundary_handling\n"
+        "bh.prepare()\n"
+        "b = next(iter(bh._data_handling.iterate(ghost_layers=1)))\n"
+        "lists = b[bh._index_array_name].boundary_object_to_index_list\n"
+        "ubb = [k for k in lists if type(k).__name__ == 'UBB']\n"
+        "links = lists[ubb[0]]\n"
+        "flags = np.asarray(b[bh.flag_interface.flag_field_name])\n"
+        "print(json.dumps({'n_ubb': len(ubb), 'x': links['x'].tolist(), 'y': links['y'].tolist(),\n"
+        "                  'dir': links['dir'].tolist(), 'vel_0': links['vel_0'].tolist(),\n"
+        "                  'corner_flags': [int(flags[0, -1]), int(flags[-1, -1]), int(flags[0, 0])]}))\n",
+        SCRIPT.parent)
+    assert r["n_ubb"] == 1
+    x, y, d, vel = (np.array(r[k]) for k in ("x", "y", "dir", "vel_0"))
+    assert np.all(y == 32)  # the top fluid row (ghost layer 1)
+    s = (x - 1 + 0.5 + 0.5 * np.array(D2Q9)[d, 0]) / 32
+    assert 0.0 <= s.min() and s.max() <= 1.0 and vel == pytest.approx(0.05 * 16 * s**2 * (1 - s) ** 2, rel=1e-12)
+    assert len(vel) == 3 * 32 - 2  # three links per top cell, less the two diagonals into the corners
+    assert r["corner_flags"][0] == r["corner_flags"][2] and r["corner_flags"][1] == r["corner_flags"][2]

@@ -121,23 +121,48 @@ def _loads_on(step, boundary, centre: float) -> tuple[float, float, float]:
 
 #: the boundary kernel parameter that holds the lid speed during a ramp
 LID_SPEED = "u_lid"
+#: the lid's velocity along it (as ``walls.top.profile`` of the SPH case)
+LID_PROFILES = ("uniform", "regularised")
+
+
+def _regularised_lid(u_lat: float, cells: int):
+    """The velocity callback of the lid's ``UBB`` for the regularised profile
+    u = u_lat 16 s^2 (1 - s)^2 (Shen 1991), s = x/N taken where each link from a fluid cell
+    centre x_f along c_i crosses the lid, x_f + c_i/2 (``sphdfib.case.Wall.profile_factor``
+    gives the SPH lid the same profile at its particles)."""
+
+    def init(boundary_data, **_):
+        links = boundary_data.index_array
+        g = boundary_data.ghost_layers
+        c = np.asarray(boundary_data.stencil)[links["dir"]].astype(float)
+        s = np.clip((links["x"] - g + 0.5 + 0.5 * c[:, 0]) / cells, 0.0, 1.0)
+        boundary_data["vel_0"] = u_lat * 16.0 * s**2 * (1.0 - s) ** 2
+        boundary_data["vel_1"] = 0.0
+
+    return init
 
 
 def cavity_with_cylinder(re: float, cells: int, u_lat: float = 0.05, wall: str = "staircase",
-                         lid_ramp: float = 0.0):
+                         lid_ramp: float = 0.0, lid_profile: str = "uniform"):
     """The lbmpy time step of the cavity with its cylinder (``wall``: one of WALLS), the cylinder
     boundary object, and the centre (in cells); with the relaxation rate and method used. With
     ``lid_ramp`` > 0 the lid speed is the kernel parameter LID_SPEED (set to u_lat here), which
-    ``run_lbm`` ramps."""
+    ``run_lbm`` ramps. ``lid_profile`` (one of LID_PROFILES): the lid's velocity along it; the
+    regularised one starts impulsively (its velocities are per link, set once)."""
     if wall not in WALLS:
         raise ValueError(f"wall must be one of {', '.join(WALLS)}, not {wall!r}")
     if not lid_ramp >= 0.0:
         raise ValueError(f"lid_ramp must be >= 0 (in L/U; 0 starts the lid impulsively), not {lid_ramp!r}")
+    if lid_profile not in LID_PROFILES:
+        raise ValueError(f"lid_profile must be one of {', '.join(LID_PROFILES)}, not {lid_profile!r}")
+    if lid_profile != "uniform" and lid_ramp > 0.0:
+        raise ValueError(f"lid_profile = {lid_profile!r} starts impulsively; lid_ramp must be 0, not {lid_ramp!r}")
     # lbmpy is imported only here: it is the [validation] extra, and loading its kernels
     # (compiled with -Ofast) sets flush-to-zero for the whole process
     from lbmpy import LBMConfig, Method, Stencil
-    from lbmpy.boundaries import NoSlip, NoSlipLinearBouzidi
+    from lbmpy.boundaries import UBB, NoSlip, NoSlipLinearBouzidi
     from lbmpy.scenarios import create_lid_driven_cavity
+    from pystencils.slicing import slice_from_direction
     import sympy as sp
 
     nu = u_lat * cells / re
@@ -151,6 +176,12 @@ def cavity_with_cylinder(re: float, cells: int, u_lat: float = 0.05, wall: str =
     step = create_lid_driven_cavity(domain_size=(cells, cells), lbm_config=cfg, lid_velocity=lid)
     if lid_ramp > 0.0:
         step.kernel_params[LID_SPEED] = u_lat
+    if lid_profile == "regularised":
+        # the scenario's lid row again, with per-link velocities; then its side walls again, which
+        # take the two corner cells as in the scenario
+        step.boundary_handling.set_boundary(UBB(_regularised_lid(u_lat, cells), dim=2), slice_from_direction("N", 2))
+        for direction in ("W", "E"):
+            step.boundary_handling.set_boundary(NoSlip(), slice_from_direction(direction, 2))
     r, c = 0.5 * DIAMETER * cells, 0.5 * cells
     cylinder = NoSlip("cylinder") if wall == "staircase" else NoSlipLinearBouzidi(
         "cylinder", init_wall_distance=_wall_distance(c, r))
@@ -164,13 +195,13 @@ def _suffix(wall: str) -> str:
 
 
 def run_lbm(re: float, cells: int, t_end: float, u_lat: float = 0.05, wall: str = "staircase",
-            field_path: Path | None = None, lid_ramp: float = 0.0) -> dict:
+            field_path: Path | None = None, lid_ramp: float = 0.0, lid_profile: str = "uniform") -> dict:
     """Force and moment coefficients on the cylinder; ``t_end`` in units of L/U (cavity side, lid
     speed). C = F / (0.5 rho u^2 D), C_M = M / (0.5 rho u^2 D^2), M about the centre,
     counter-clockwise positive. With ``field_path``, the velocity field at ``t_end`` is written
     there as well (the ``cached_lbm_field`` format). ``lid_ramp``: the lid's start (module
-    docstring)."""
-    step, cylinder, c, omega, method = cavity_with_cylinder(re, cells, u_lat, wall, lid_ramp)
+    docstring); ``lid_profile``: its velocity along it (``cavity_with_cylinder``)."""
+    step, cylinder, c, omega, method = cavity_with_cylinder(re, cells, u_lat, wall, lid_ramp, lid_profile)
     n_steps = int(round(t_end * cells / u_lat))
     chunk = max(1, n_steps // 100)
     # the ramp, one step at a time, at the speed of the step's middle (as the SPH lid's)
@@ -203,7 +234,7 @@ def run_lbm(re: float, cells: int, t_end: float, u_lat: float = 0.05, wall: str 
         _write_field(step, u_lat, field_path)
     last = slice(int(0.9 * len(t)), None)
     return {"re": re, "cells": cells, "u_lat": u_lat, "omega": omega, "method": method.name, "wall": wall,
-            "lid_ramp": lid_ramp,
+            "lid_ramp": lid_ramp, "lid_profile": lid_profile,
             "steps": done, "t_end": t[-1], "wall_seconds": time.perf_counter() - t0,
             "cx": float(np.mean(cx[last])), "cy": float(np.mean(cy[last])), "cm": float(np.mean(cm[last])),
             "cx_drift_last_10pct": float(cx[-1] - cx[last][0]), "cm_drift_last_10pct": float(cm[-1] - cm[last][0]),
