@@ -58,8 +58,9 @@ def mean_swirl(points: np.ndarray, u: np.ndarray, v: np.ndarray) -> float:
     return float(np.mean((dx * v - dy * u) / np.hypot(dx, dy)))
 
 
-def sph_swirl(run_dir: Path) -> tuple[float, list[float]]:
-    t, pts, pd = read_step(run_dir / "particles.vtkhdf", -1)
+def sph_swirl(run_dir: Path, index: int = -1) -> tuple[float, list[float]]:
+    """(t, the mean swirl at RADII) of the run's particle snapshot ``index`` (the last by default)."""
+    t, pts, pd = read_step(run_dir / "particles.vtkhdf", index)
     h = open_run(run_dir).case.h
     out = []
     for r in RADII:
