@@ -49,11 +49,16 @@ VARIANTS: dict[str, tuple[list[str], str]] = {
 }
 
 
+#: the walls' continuity velocity these variants ran with (the case's before 2026-12-23, when it
+#: became the normal mirror: lid_check.py)
+MIRROR = "numerics.wall_continuity_velocity='mirror'"
+
+
 def run_variant(name: str, dx: float, runs: Path) -> dict:
     overrides, what = VARIANTS[name]
     # particle snapshots every 10 time units: the swirl needs only the last
     case = load_case(ROOT / "cases" / "cavity_cylinder_re1000.toml",
-                     [f"numerics.spacing={dx!r}", "output.particles_every=10.0", *overrides])
+                     [f"numerics.spacing={dx!r}", "output.particles_every=10.0", MIRROR, *overrides])
     out = runs / f"sensitivity_dx{dx:g}" / name
     row = {"variant": name, "what": what, "overrides": overrides, "c0": case.c0, "dt": case.dt}
     try:

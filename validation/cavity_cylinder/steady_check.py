@@ -55,6 +55,9 @@ ROOT = HERE.parents[1]
 CASE = ROOT / "cases" / "cavity_cylinder_re1000.toml"
 DX = 0.01
 WALL = "bouzidi"
+#: the walls' continuity velocity these runs were made with (the case's until 2026-12-23, when it
+#: became the normal mirror: lid_check.py); the baseline is this script's own run with it
+MIRROR = "numerics.wall_continuity_velocity='mirror'"
 
 
 def cached(path: Path, compute) -> dict:
@@ -91,14 +94,22 @@ def sph_row(label: str, out: Path) -> dict:
             "cx_std": c["cx_std"], "swirl": swirl, "wall_seconds": prov["wall_seconds"]}
 
 
+def baseline(runs: Path) -> Path:
+    """The case at dx = 1/100 with the full mirror, to t = 50: the run the variants are measured
+    against (compare.py's run until the case took the normal mirror)."""
+    out = runs / "steady" / f"dx{DX:g}_mirror"
+    run_or_reuse(load_case(CASE, [f"numerics.spacing={DX!r}", MIRROR]), out, label="SPH dx = 0.01, full mirror")
+    return out
+
+
 def sph_extended(runs: Path, end: float) -> Path:
     """dx = 1/100 to ``end``: a copy of compare.py's run to t = 50, extended (run_or_reuse)."""
     out = runs / "steady" / f"dx{DX:g}_t{end:g}"
-    recorded = runs / f"re1000_dx{DX:g}"
+    recorded = baseline(runs)
     if not out.exists() and (recorded / "provenance.json").exists():
         # the post-processing of the run to t = 50 is left behind: it would describe the wrong run
         shutil.copytree(recorded, out, ignore=shutil.ignore_patterns("figures", "summary.json"))
-    run_or_reuse(load_case(CASE, [f"numerics.spacing={DX!r}", f"time.end={end!r}"]), out,
+    run_or_reuse(load_case(CASE, [f"numerics.spacing={DX!r}", MIRROR, f"time.end={end!r}"]), out,
                  label=f"SPH dx = {DX:g} to t = {end:g}")
     return out
 
@@ -129,10 +140,9 @@ def main() -> None:
     rows.append(lbm_row("256^2, u_lat = 0.025", r, f))
 
     # the SPH background pressure at dx = 1/100
-    recorded = runs / f"re1000_dx{DX:g}"
-    rows.append(sph_row(f"dx = 1/{1 / DX:.0f} (as recorded)", recorded))
+    rows.append(sph_row(f"dx = 1/{1 / DX:.0f} (as recorded)", baseline(runs)))
     out = runs / "steady" / f"dx{DX:g}_pb3"
-    run_or_reuse(load_case(CASE, [f"numerics.spacing={DX!r}", "numerics.background_pressure=3.0"]), out,
+    run_or_reuse(load_case(CASE, [f"numerics.spacing={DX!r}", MIRROR, "numerics.background_pressure=3.0"]), out,
                  label="SPH dx = 0.01, p_b = 3")
     rows.append(sph_row(f"dx = 1/{1 / DX:.0f}, background pressure 3 rho U^2", out))
 
@@ -144,7 +154,8 @@ def main() -> None:
                              (["numerics.h_over_dx=1.5"], "h/dx = 1.5 instead of 2")):
         name = overrides[0].split(".", 1)[1].replace("=", "_").replace("'", "")
         out = runs / "steady" / f"dx{DX:g}_{name}"
-        run_or_reuse(load_case(CASE, [f"numerics.spacing={DX!r}", *overrides]), out, label=f"SPH dx = 0.01, {name}")
+        run_or_reuse(load_case(CASE, [f"numerics.spacing={DX!r}", MIRROR, *overrides]), out,
+                     label=f"SPH dx = 0.01, {name}")
         rows.append(sph_row(f"dx = 1/{1 / DX:.0f}, {label}", out))
 
     # the end time: both to t = 100
