@@ -159,8 +159,9 @@ def test_the_lid_carries_its_profile_through_the_ramp_and_after(profile):
     if profile == "regularised":
         # the lid spans 0 < x < 1 at the particles' half-spacing offsets: its fastest particles sit
         # dx/2 from the middle, and its slowest one dx/2 from each corner
-        x = np.sort(ps.x[lid])
+        order = np.argsort(ps.x[lid])
         assert seen[-1] == pytest.approx(16.0 * 0.475**2 * 0.525**2, rel=1e-12)
-        assert x[0] == pytest.approx(0.025) and expected(x[:1])[0] == pytest.approx(16 * 0.025**2 * 0.975**2)
+        assert ps.x[lid][order[0]] == pytest.approx(0.025)
+        assert ps.us[lid][order[0]] == pytest.approx(16 * 0.025**2 * 0.975**2, rel=1e-12)
     else:
         assert seen[-1] == pytest.approx(1.0, rel=1e-12)

@@ -128,15 +128,17 @@ LID_PROFILES = ("uniform", "regularised")
 def _regularised_lid(u_lat: float, cells: int):
     """The velocity callback of the lid's ``UBB`` for the regularised profile
     u = u_lat 16 s^2 (1 - s)^2 (Shen 1991), s = x/N taken where each link from a fluid cell
-    centre x_f along c_i crosses the lid, x_f + c_i/2 (``sphdfib.case.Wall.profile_factor``
-    gives the SPH lid the same profile at its particles)."""
+    centre x_f along c_i crosses the lid, x_f + c_i/2, from ``sphdfib.case.Wall.profile_factor``,
+    which gives the SPH lid its profile."""
+
+    from sphdfib.case import Wall
 
     def init(boundary_data, **_):
         links = boundary_data.index_array
         g = boundary_data.ghost_layers
         c = np.asarray(boundary_data.stencil)[links["dir"]].astype(float)
-        s = np.clip((links["x"] - g + 0.5 + 0.5 * c[:, 0]) / cells, 0.0, 1.0)
-        boundary_data["vel_0"] = u_lat * 16.0 * s**2 * (1.0 - s) ** 2
+        s = (links["x"] - g + 0.5 + 0.5 * c[:, 0]) / cells
+        boundary_data["vel_0"] = u_lat * Wall(profile="regularised").profile_factor(s)
         boundary_data["vel_1"] = 0.0
 
     return init
