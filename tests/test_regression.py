@@ -2,7 +2,8 @@
 
 Two properties of the step (performance issue, "keep it correct"):
 
-- the result does not depend on the numba thread count (gather-form passes, serial body sums):
+- the result does not depend on the numba thread count (pass 1 a gather, passes 2 and 3 in
+  bands whose order the grid fixes, serial body sums):
   the same run at 1 and 2 threads is identical to the last bit;
 - an optimisation that changes the arithmetic shows up: the run at one thread is compared with a
   stored reference (tests/data/regression_reference.npz). The pair loops are compiled with

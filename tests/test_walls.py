@@ -118,8 +118,8 @@ def test_continuity_next_to_a_wall_along_which_the_flow_stretches(mode):
     continuity_velocity(ps.kind, ps.u, ps.v, ps.u_visc, ps.v_visc, *sc.wall_mirror, sc.keep_mirror)
     ps.density_rate[:] = 0.0
     continuity_pass(ps.x, ps.y, ps.u_visc, ps.v_visc, ps.mass, ps.cell_start, ps.occupied, ps.n_occupied,
-                    ps.trims, ps.candidates, g.ncx, g.ncy, g.period_x, g.period_y, sc.inv_h, sc.alpha,
-                    ps.density_rate, ps.density_rate)
+                    ps.trims, ps.candidates, ps.pair_sums, g.ncx, g.ncy, g.period_x, g.period_y, sc.inv_h, sc.alpha,
+                    ps.density_rate)
     fluid = ps.kind == FLUID
     top = fluid & (ps.y > 1.0 - case.dx) & (np.abs(ps.x - 0.5) < 0.25)
     rate = ps.density_rate[top] / ps.rho[top]

@@ -35,6 +35,11 @@ loops (in one, LLVM kept the copy scalar): pass 3 49-50 (from 59-61), pass 2 106
 130-139), pass 1 135-140 (from 149-167), with bit-identical results; the 1e5 step gained 12-18 %
 in five of seven runs (benchmarks/README.md, 2026-12-18).
 
+Passes 2 and 3 make each pair once (physics/rates.py): a cell visits its half stencil
+(half_stencil), the cell itself, the STENCIL_REACH cells after it in its row and the full rows
+above it, and the cells run in bands of BAND_ROWS rows whose phases (band_phases) never have two
+threads write to the same particle.
+
 Where a stencil row wraps round a periodic x edge it is split into its two contiguous pieces;
 the buffered passes shift each piece by its period as they copy it, and the wall pass, which
 loops over the ranges directly, uses the minimum-image convention per pair. A periodic direction
@@ -45,6 +50,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numba
 import numpy as np
@@ -278,6 +284,84 @@ def candidate_bounds(ranges, cuts, s, m):
     lo = np.uint64(ranges[2 * s] + cuts[2 * s])
     hi = np.uint64(ranges[2 * s + 1] - cuts[2 * s + 1])
     return lo, hi, np.uint64(m) - lo
+
+
+#: pieces of a half stencil (half_stencil): two for the cell's own row and for each row above it
+HALF_PIECES = 2 * (STENCIL_REACH + 1)
+#: cell rows per band of the half-pair passes: a cell's half stencil reaches STENCIL_REACH rows up
+BAND_ROWS = STENCIL_REACH
+#: accumulator rows of the per-thread pair-sum buffer (the most any half-pair pass keeps: pass 2's
+#: two acceleration components and its density diffusion)
+PAIR_SUM_FIELDS = 3
+
+
+@njit(cache=True, inline="always")
+def half_stencil(cell_start, c, ncx, ncy, period_x, period_y, cuts):
+    """The half stencil of cell ``c`` for the half-pair passes, each pair of a particle with a
+    later candidate visited once (Newton's third law): the cell itself and the STENCIL_REACH
+    cells after it in its row, then the full rows of the stencil above it, as
+    (lo, hi, shift x, shift y), four 6-tuples (two pieces per row, as stencil_ranges gives
+    them; the second is empty unless the row wraps round a periodic x edge). ``cuts`` are pass
+    1's trims of the cell's full stencil: the rows above keep them (a cut candidate is out of
+    reach of the whole cell), and so does the end of its own row, which starts at the cell
+    itself. Of its own row only a piece that wraps to the right is kept."""
+    iy = c // ncx
+    ix = c - iy * ncx
+    px_on = period_x > 0.0
+    py_on = period_y > 0.0
+    sx = 0.0
+    if px_on:
+        sx = -period_x if ix - STENCIL_REACH < 0 else period_x
+    a0, b0, a1, b1 = stencil_row(cell_start, iy, ix, ncx, px_on)
+    own_lo = cell_start[c]
+    own_hi = b0 - cuts[9]
+    if px_on and ix + STENCIL_REACH >= ncx:  # the row wraps to the right: its second piece follows
+        w_lo = a1 + cuts[10]
+        w_hi = b1 - cuts[11]
+    else:
+        w_lo = 0
+        w_hi = 0
+    r1 = stencil_row_index(iy, 1, ncy, py_on)
+    a2, b2, a3, b3 = stencil_row(cell_start, r1, ix, ncx, px_on)
+    r2 = stencil_row_index(iy, 2, ncy, py_on)
+    a4, b4, a5, b5 = stencil_row(cell_start, r2, ix, ncx, px_on)
+    sy1 = period_y if py_on and iy + 1 >= ncy else 0.0
+    sy2 = period_y if py_on and iy + 2 >= ncy else 0.0
+    return ((own_lo, w_lo, a2 + cuts[12], a3 + cuts[14], a4 + cuts[16], a5 + cuts[18]),
+            (own_hi, w_hi, b2 - cuts[13], b3 - cuts[15], b4 - cuts[17], b5 - cuts[19]),
+            (0.0, sx, 0.0, sx, 0.0, sx), (0.0, 0.0, sy1, sy1, sy2, sy2))
+
+
+def band_count(ncy: int) -> int:
+    """Bands of a half-pair pass: BAND_ROWS cell rows each, the last taking the rows left over (so
+    that no band is thinner than the reach of the one below it)."""
+    return max(1, ncy // BAND_ROWS)
+
+
+@lru_cache(maxsize=64)
+def band_phases(ncy: int, periodic_y: bool) -> tuple[np.ndarray, ...]:
+    """The bands, as their numbers, grouped into the phases of a half-pair pass. A cell writes to
+    its own band and to the BAND_ROWS rows above it, which lie in the next band, so two bands of
+    the same parity never write to the same particle: the even bands run on the threads at once,
+    then the odd ones. Where y is periodic with an odd number of bands, the last band (even)
+    writes into band 0 across the edge and runs in a third phase of its own. The phases depend on
+    the grid only, not on the number of threads, and neither do the sums."""
+    n_bands = band_count(ncy)
+    bands = np.arange(n_bands, dtype=np.int64)
+    even, odd = bands[0::2], bands[1::2]
+    phases = [even, odd]
+    if periodic_y and n_bands % 2 == 1 and n_bands > 1:
+        phases = [even[:-1], odd, even[-1:]]
+    # contiguous copies: numba types a strided view as 'A' but a one-band view as 'C' (a recompile)
+    return tuple(np.ascontiguousarray(p) for p in phases if p.size)
+
+
+def band_bounds(occupied: np.ndarray, n_occupied: int, ncx: int, ncy: int) -> np.ndarray:
+    """bounds[b]..bounds[b + 1]: the occupied cells (their positions in ``occupied``) of band b."""
+    n_bands = band_count(ncy)
+    rows = np.minimum(np.arange(n_bands + 1, dtype=np.int64) * BAND_ROWS, ncy)
+    rows[-1] = ncy
+    return np.searchsorted(occupied[:n_occupied], rows * ncx).astype(np.int64)
 
 
 #: the longest stencil range whose cut fits the uint16 trims (a longer one is not cut)

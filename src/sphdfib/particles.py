@@ -11,7 +11,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .neighbours import (CANDIDATE_FIELDS, MAX_REORDER_SHARES, N_RANGES, STENCIL_REACH, CellGrid,
+from .neighbours import (CANDIDATE_FIELDS, MAX_REORDER_SHARES, N_RANGES, PAIR_SUM_FIELDS, STENCIL_REACH, CellGrid,
                          build_neighbour_order, gather_fields, occupied_cells)
 
 FLUID = 0
@@ -64,6 +64,8 @@ class ParticleSet:
         # per-thread candidate buffers of the pair passes (CANDIDATE_FIELDS rows per thread),
         # sized in sort_by_cell
         self.candidates = np.zeros((1, CANDIDATE_FIELDS, 0))
+        # per-thread accumulators of the half-pair passes, one row per sum, beside the candidates
+        self.pair_sums = np.zeros((1, PAIR_SUM_FIELDS, 0))
         for name in STATE_FLOAT + STATE_INT:
             if getattr(self, name).shape != (n,):
                 raise ValueError(f"particle array {name!r} must have shape ({n},)")
@@ -99,6 +101,7 @@ class ParticleSet:
             # with room to spare, so that a denser step does not reallocate every time
             size = int(need * 1.25) + 16
             self.candidates = np.zeros((threads, CANDIDATE_FIELDS, size))
+            self.pair_sums = np.zeros((threads, PAIR_SUM_FIELDS, size))
         self._make_spares()
         for names, spare in ((STATE_FLOAT, "_scratch_f"), (STATE_INT + ("cell",), "_scratch_i")):
             arrays, left = gather_fields(tuple(getattr(self, name) for name in names), tuple(getattr(self, spare)),
@@ -140,4 +143,4 @@ class ParticleSet:
             self.cell.nbytes + self.order.nbytes + sum(a.nbytes for a in self._scratch_f + self._scratch_i) + \
             self.cell_start.nbytes + self._cursor.nbytes + self.surface_next.nbytes + self.occupied.nbytes + \
             self.trims.nbytes + \
-            self.candidates.nbytes
+            self.candidates.nbytes + self.pair_sums.nbytes

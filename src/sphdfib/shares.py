@@ -15,8 +15,9 @@ step, not only the heavy ones: after an OpenMP ``prange`` region libgomp's worke
 while, and beside them the team's passes ran the step at 1.4e6 particle-steps/s instead of 2.4e6.
 
 The split is static and even, as numba's default schedule for ``prange`` is, and each particle's
-sums are made by one thread in candidate order, so the results are the same to the bit whatever
-the number of threads (tests/test_regression.py).
+sums are made in an order that the grid fixes (by one thread in candidate order in pass 1; in
+bands of cell rows, phase after phase, in the half-pair passes 2 and 3), so the results are the
+same to the bit whatever the number of threads (tests/test_regression.py).
 
 A hand-off to the team and back costs about 20-25 us (two lock releases; a ``prange`` launch
 about 5 us, a ``ThreadPoolExecutor`` 80 us), so the step keeps its hand-offs few: one per pass
