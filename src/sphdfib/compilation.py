@@ -305,15 +305,58 @@ def compile_entries(entries: list[dict]) -> int:
     return done
 
 
-def shares(entries: list[dict], n: int) -> list[list[dict]]:
+def called_kernels(key: str) -> set[str]:
+    """The sphdfib kernels that kernel ``key`` (``module:name``) calls, directly or through the
+    functions it calls in turn: the dispatchers among the global names of their Python code. A
+    helper that several kernels call is compiled by the first of them to need it. Empty for a
+    name that is not a sphdfib kernel."""
+    from numba.core.registry import CPUDispatcher
+
+    module, _, name = key.partition(":")
+    try:
+        todo = [getattr(importlib.import_module(module), name)]
+    except (ImportError, AttributeError, ValueError):
+        return set()
+    found: set[str] = set()
+    while todo:
+        f = todo.pop().py_func
+        for global_name in f.__code__.co_names:
+            callee = f.__globals__.get(global_name)
+            if isinstance(callee, CPUDispatcher) and callee.py_func.__module__.startswith("sphdfib."):
+                k = f"{callee.py_func.__module__}:{callee.py_func.__name__}"
+                if k not in found and k != key:
+                    found.add(k)
+                    todo.append(callee)
+    return found
+
+
+def shares(entries: list[dict], n: int, calls=None) -> list[list[dict]]:
     """Split the entries into ``n`` shares that finish together (longest first onto the least
-    loaded), with all the signatures of a kernel in one share."""
-    kernels: dict[str, list[dict]] = collections.defaultdict(list)
+    loaded), with all the signatures of a kernel in one share, and every kernel in the share of
+    the kernels that call it (``calls``: key -> the keys it calls; default called_kernels). A
+    helper in another share than one of its callers would be compiled twice, once in each: the
+    half-pair passes and the stencil helpers split that way made the quick start's cold start
+    12 s instead of 8."""
+    calls = called_kernels if calls is None else calls
+    names = sorted({e["kernel"] for e in entries})
+    parent = {k: k for k in names}
+
+    def root(k):
+        while parent[k] != k:
+            parent[k] = parent[parent[k]]
+            k = parent[k]
+        return k
+
+    for k in names:
+        for callee in calls(k):
+            if callee in parent:
+                parent[root(callee)] = root(k)
+    groups: dict[str, list[dict]] = collections.defaultdict(list)
     for e in entries:
-        kernels[e["kernel"]].append(e)
+        groups[root(e["kernel"])].append(e)
     bins: list[list[dict]] = [[] for _ in range(n)]
     load = [0.0] * n
-    for group in sorted(kernels.values(), key=lambda g: -sum(e["seconds"] for e in g)):
+    for group in sorted(groups.values(), key=lambda g: (-sum(e["seconds"] for e in g), g[0]["kernel"])):
         k = load.index(min(load))
         bins[k].extend(group)
         load[k] += sum(e["seconds"] for e in group)

@@ -295,7 +295,7 @@ BAND_ROWS = STENCIL_REACH
 PAIR_SUM_FIELDS = 3
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)  # not inline="always": inlined into both half-pair passes it doubled their compile time
 def half_stencil(cell_start, c, ncx, ncy, period_x, period_y, cuts):
     """The half stencil of cell ``c`` for the half-pair passes, each pair of a particle with a
     later candidate visited once (Newton's third law): the cell itself and the STENCIL_REACH
