@@ -92,13 +92,13 @@ class Lattice:
         if uncut:
             ps.trims[:] = 0
         momentum_pass(ps.x, ps.y, ps.u, ps.v, ps.rho, ps.mass, ps.vol, ps.pterm, ps.grad_rho_x,
-                   ps.grad_rho_y, ps.visc_corr_x, ps.visc_corr_y, ps.cell_start, ps.occupied, ps.n_occupied,
+                   ps.grad_rho_y, ps.visc_corr_x, ps.visc_corr_y, ps.cell_start, ps.occupied, ps.band_bounds,
                    ps.trims, ps.candidates, ps.pair_sums, g.ncx, g.ncy,
                    g.period_x, g.period_y, 1 / self.h, alpha, delta * self.h * c0,
                    hydro_coef[0], hydro_coef[1], nu, accel[0], accel[1], ps.kind, True,
                       self.diffusion_rate, ps.ax, ps.ay)
         ps.density_rate[:] = self.diffusion_rate
-        continuity_pass(ps.x, ps.y, ps.u, ps.v, ps.mass, ps.cell_start, ps.occupied, ps.n_occupied, ps.trims, ps.candidates,
+        continuity_pass(ps.x, ps.y, ps.u, ps.v, ps.mass, ps.cell_start, ps.occupied, ps.band_bounds, ps.trims, ps.candidates,
                         ps.pair_sums, g.ncx, g.ncy, g.period_x, g.period_y, 1 / self.h, alpha, ps.density_rate)
         return ps
 

@@ -20,7 +20,7 @@ from sphdfib.physics.rates import continuity_pass, momentum_pass
 from sphdfib.physics.renormalise import renormalisation_pass
 
 
-def disordered_block(n, dx, h_over_dx, seed):
+def disordered_block(n, dx, h_over_dx, seed, periodic_y=False):
     rng = np.random.default_rng(seed)
     xs = (np.arange(n) + 0.5) * dx
     gx, gy = np.meshgrid(xs, xs)
@@ -28,9 +28,9 @@ def disordered_block(n, dx, h_over_dx, seed):
     y = (gy + rng.uniform(-0.25, 0.25, gy.shape) * dx).ravel()
     length = n * dx
     x %= length  # periodic in x
-    y = np.clip(y, 1e-9, length - 1e-9)
+    y = y % length if periodic_y else np.clip(y, 1e-9, length - 1e-9)
     h = h_over_dx * dx
-    grid = CellGrid.covering(0.0, length, 0.0, length, 2 * h, period_x=length)
+    grid = CellGrid.covering(0.0, length, 0.0, length, 2 * h, period_x=length, period_y=length if periodic_y else 0.0)
     kind = np.where(y < 2 * dx, WALL, 0)
     ps = ParticleSet(x=x, y=y, u=rng.normal(size=x.size), v=rng.normal(size=x.size),
                      rho=1.0 + 0.02 * rng.uniform(-1, 1, x.size), mass=dx * dx * (1.0 + 0.1 * rng.uniform(-1, 1, x.size)),
@@ -39,11 +39,13 @@ def disordered_block(n, dx, h_over_dx, seed):
     return ps, grid, h, length
 
 
-def gather_reference(ps, h, length, c0, delta, nu, accel, hydro):
+def gather_reference(ps, h, length, c0, delta, nu, accel, hydro, periodic_y):
     """ax, ay, the diffusion and the continuity term over all pairs within 2h (minimum image in x)."""
     dx = ps.x[:, None] - ps.x[None, :]
     dx -= length * np.round(dx / length)
     dy = ps.y[:, None] - ps.y[None, :]
+    if periodic_y:
+        dy -= length * np.round(dy / length)
     r = np.hypot(dx, dy)
     f = wendland_c2_f_np(r, h)
     np.fill_diagonal(f, 0.0)
@@ -63,9 +65,13 @@ def gather_reference(ps, h, length, c0, delta, nu, accel, hydro):
     return ax, ay, diffusion, cont
 
 
+@pytest.mark.parametrize("periodic_y", [False, True])
 @pytest.mark.parametrize("h_over_dx", [1.5, 2.0])
-def test_half_pair_passes_equal_the_sum_over_all_pairs(h_over_dx):
-    ps, g, h, length = disordered_block(28, 0.1, h_over_dx, seed=int(10 * h_over_dx))
+def test_half_pair_passes_equal_the_sum_over_all_pairs(h_over_dx, periodic_y):
+    """Periodic in x, and in y too (an odd number of bands at both h/dx: the third phase)."""
+    ps, g, h, length = disordered_block(28, 0.1, h_over_dx, seed=int(10 * h_over_dx), periodic_y=periodic_y)
+    if periodic_y:
+        assert len(band_phases(g.ncy, True)) == 3
     c0, delta, nu, accel, hydro = 10.0, 0.1, 0.3, (0.5, -1.0), (0.02, -0.03)
     alpha = kernel_alpha(h, 2)
     equation_of_state(ps.rho, ps.mass, c0, 0.0, ps.pterm, ps.vol)
@@ -76,13 +82,13 @@ def test_half_pair_passes_equal_the_sum_over_all_pairs(h_over_dx):
     assert ps.trims.sum() > 0  # the half stencils keep pass 1's cuts: they are exercised
     diffusion = np.zeros(ps.n)
     momentum_pass(ps.x, ps.y, ps.u, ps.v, ps.rho, ps.mass, ps.vol, ps.pterm, ps.grad_rho_x, ps.grad_rho_y,
-                  ps.visc_corr_x, ps.visc_corr_y, ps.cell_start, ps.occupied, ps.n_occupied, ps.trims, ps.candidates,
+                  ps.visc_corr_x, ps.visc_corr_y, ps.cell_start, ps.occupied, ps.band_bounds, ps.trims, ps.candidates,
                   ps.pair_sums, g.ncx, g.ncy, g.period_x, g.period_y, 1 / h, alpha, delta * h * c0, hydro[0],
                   hydro[1], nu, accel[0], accel[1], ps.kind, False, diffusion, ps.ax, ps.ay)
     ps.density_rate[:] = 0.0
-    continuity_pass(ps.x, ps.y, ps.u, ps.v, ps.mass, ps.cell_start, ps.occupied, ps.n_occupied, ps.trims,
+    continuity_pass(ps.x, ps.y, ps.u, ps.v, ps.mass, ps.cell_start, ps.occupied, ps.band_bounds, ps.trims,
                     ps.candidates, ps.pair_sums, g.ncx, g.ncy, g.period_x, g.period_y, 1 / h, alpha, ps.density_rate)
-    ref_ax, ref_ay, ref_diff, ref_cont = gather_reference(ps, h, length, c0, delta, nu, accel, hydro)
+    ref_ax, ref_ay, ref_diff, ref_cont = gather_reference(ps, h, length, c0, delta, nu, accel, hydro, periodic_y)
     for got, want in ((ps.ax, ref_ax), (ps.ay, ref_ay), (diffusion, ref_diff), (ps.density_rate, ref_cont)):
         scale = np.abs(want).max()
         assert scale > 0.0

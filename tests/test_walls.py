@@ -117,7 +117,7 @@ def test_continuity_next_to_a_wall_along_which_the_flow_stretches(mode):
     sc.compute_rates(ps)
     continuity_velocity(ps.kind, ps.u, ps.v, ps.u_visc, ps.v_visc, *sc.wall_mirror, sc.keep_mirror)
     ps.density_rate[:] = 0.0
-    continuity_pass(ps.x, ps.y, ps.u_visc, ps.v_visc, ps.mass, ps.cell_start, ps.occupied, ps.n_occupied,
+    continuity_pass(ps.x, ps.y, ps.u_visc, ps.v_visc, ps.mass, ps.cell_start, ps.occupied, ps.band_bounds,
                     ps.trims, ps.candidates, ps.pair_sums, g.ncx, g.ncy, g.period_x, g.period_y, sc.inv_h, sc.alpha,
                     ps.density_rate)
     fluid = ps.kind == FLUID

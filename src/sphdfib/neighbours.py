@@ -312,12 +312,14 @@ def half_stencil(cell_start, c, ncx, ncy, period_x, period_y, cuts):
     sx = 0.0
     if px_on:
         sx = -period_x if ix - STENCIL_REACH < 0 else period_x
+    # cuts[2 s], cuts[2 s + 1]: the start and end cuts of stencil range s; the own row is range 2 R
+    o = 4 * STENCIL_REACH
     a0, b0, a1, b1 = stencil_row(cell_start, iy, ix, ncx, px_on)
     own_lo = cell_start[c]
-    own_hi = b0 - cuts[9]
+    own_hi = b0 - cuts[o + 1]
     if px_on and ix + STENCIL_REACH >= ncx:  # the row wraps to the right: its second piece follows
-        w_lo = a1 + cuts[10]
-        w_hi = b1 - cuts[11]
+        w_lo = a1 + cuts[o + 2]
+        w_hi = b1 - cuts[o + 3]
     else:
         w_lo = 0
         w_hi = 0
@@ -327,8 +329,8 @@ def half_stencil(cell_start, c, ncx, ncy, period_x, period_y, cuts):
     a4, b4, a5, b5 = stencil_row(cell_start, r2, ix, ncx, px_on)
     sy1 = period_y if py_on and iy + 1 >= ncy else 0.0
     sy2 = period_y if py_on and iy + 2 >= ncy else 0.0
-    return ((own_lo, w_lo, a2 + cuts[12], a3 + cuts[14], a4 + cuts[16], a5 + cuts[18]),
-            (own_hi, w_hi, b2 - cuts[13], b3 - cuts[15], b4 - cuts[17], b5 - cuts[19]),
+    return ((own_lo, w_lo, a2 + cuts[o + 4], a3 + cuts[o + 6], a4 + cuts[o + 8], a5 + cuts[o + 10]),
+            (own_hi, w_hi, b2 - cuts[o + 5], b3 - cuts[o + 7], b4 - cuts[o + 9], b5 - cuts[o + 11]),
             (0.0, sx, 0.0, sx, 0.0, sx), (0.0, 0.0, sy1, sy1, sy2, sy2))
 
 
@@ -356,12 +358,19 @@ def band_phases(ncy: int, periodic_y: bool) -> tuple[np.ndarray, ...]:
     return tuple(np.ascontiguousarray(p) for p in phases if p.size)
 
 
-def band_bounds(occupied: np.ndarray, n_occupied: int, ncx: int, ncy: int) -> np.ndarray:
-    """bounds[b]..bounds[b + 1]: the occupied cells (their positions in ``occupied``) of band b."""
-    n_bands = band_count(ncy)
-    rows = np.minimum(np.arange(n_bands + 1, dtype=np.int64) * BAND_ROWS, ncy)
-    rows[-1] = ncy
-    return np.searchsorted(occupied[:n_occupied], rows * ncx).astype(np.int64)
+@njit(cache=True)
+def band_bounds(occupied, n_occupied, ncx, out):
+    """out[b]..out[b + 1]: the occupied cells (their positions in ``occupied``, which lists them
+    in order) of band b of the half-pair passes, for the out.size - 1 bands of band_count. Made
+    once per sort, beside the occupied cells (ParticleSet.sort_by_cell)."""
+    n_bands = out.shape[0] - 1
+    k = 0
+    for b in range(n_bands):
+        first = b * BAND_ROWS * ncx
+        while k < n_occupied and occupied[k] < first:
+            k += 1
+        out[b] = k
+    out[n_bands] = n_occupied
 
 
 #: the longest stencil range whose cut fits the uint16 trims (a longer one is not cut)

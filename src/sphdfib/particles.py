@@ -12,7 +12,7 @@ import numba
 import numpy as np
 
 from .neighbours import (CANDIDATE_FIELDS, MAX_REORDER_SHARES, N_RANGES, PAIR_SUM_FIELDS, STENCIL_REACH, CellGrid,
-                         build_neighbour_order, gather_fields, occupied_cells)
+                         band_bounds, band_count, build_neighbour_order, gather_fields, occupied_cells)
 
 FLUID = 0
 WALL = 1
@@ -58,6 +58,8 @@ class ParticleSet:
         self._cursor = np.zeros(0, dtype=np.int64)
         self.occupied = np.zeros(0, dtype=INT)
         self.n_occupied = 0
+        # the occupied cells of each band of the half-pair passes (neighbours.band_bounds)
+        self.band_bounds = np.zeros(2, dtype=np.int64)
         # per occupied cell, the candidates cut from the ends of its stencil ranges
         # (neighbours.cell_trims): made by pass 1, read by passes 2 and 3 of the same step
         self.trims = np.zeros((0, 2 * N_RANGES), dtype=np.uint16)
@@ -95,6 +97,10 @@ class ParticleSet:
         if self.occupied.shape[0] != grid.n_cells:
             self.occupied = np.zeros(grid.n_cells, dtype=INT)
         self.n_occupied, most = occupied_cells(self.cell_start, self.occupied)
+        n_bands = band_count(grid.ncy)
+        if self.band_bounds.shape[0] != n_bands + 1:
+            self.band_bounds = np.zeros(n_bands + 1, dtype=np.int64)
+        band_bounds(self.occupied, self.n_occupied, grid.ncx, self.band_bounds)
         need = (2 * STENCIL_REACH + 1) ** 2 * most
         threads = numba.config.NUMBA_NUM_THREADS  # the most threads a run may use: shares stay below it
         if self.candidates.shape[2] < need or self.candidates.shape[0] != threads:
@@ -141,6 +147,6 @@ class ParticleSet:
     def nbytes(self) -> int:
         return sum(getattr(self, k).nbytes for k in STATE_FLOAT + STATE_INT + WORK_FLOAT) + \
             self.cell.nbytes + self.order.nbytes + sum(a.nbytes for a in self._scratch_f + self._scratch_i) + \
-            self.cell_start.nbytes + self._cursor.nbytes + self.surface_next.nbytes + self.occupied.nbytes + \
+            self.cell_start.nbytes + self._cursor.nbytes + self.surface_next.nbytes + self.occupied.nbytes + self.band_bounds.nbytes + \
             self.trims.nbytes + \
             self.candidates.nbytes + self.pair_sums.nbytes

@@ -165,7 +165,7 @@ class DeltaSPHScheme:
         g = self.grid
         momentum_pass(
             ps.x, ps.y, ps.u_visc, ps.v_visc, ps.rho, ps.mass, ps.vol, ps.pterm, ps.grad_rho_x, ps.grad_rho_y,
-            ps.visc_corr_x, ps.visc_corr_y, ps.cell_start, ps.occupied, ps.n_occupied, ps.trims, ps.candidates,
+            ps.visc_corr_x, ps.visc_corr_y, ps.cell_start, ps.occupied, ps.band_bounds, ps.trims, ps.candidates,
             ps.pair_sums, g.ncx, g.ncy, g.period_x,
             g.period_y, self.inv_h, self.alpha, self.delta_h_c0, self.hydro_coef[0],
             self.hydro_coef[1], self.nu, self.accel[0], self.accel[1], ps.kind, not self.adami_walls,
@@ -176,7 +176,7 @@ class DeltaSPHScheme:
         """Pass 3 (physics/rates.py): adds the continuity term of the velocity (uc, vc) to pass 2's
         diffusion in density_rate."""
         g = self.grid
-        continuity_pass(ps.x, ps.y, uc, vc, ps.mass, ps.cell_start, ps.occupied, ps.n_occupied, ps.trims, ps.candidates,
+        continuity_pass(ps.x, ps.y, uc, vc, ps.mass, ps.cell_start, ps.occupied, ps.band_bounds, ps.trims, ps.candidates,
                         ps.pair_sums, g.ncx, g.ncy, g.period_x, g.period_y, self.inv_h, self.alpha, ps.density_rate)
 
     def _surface_offsets(self, ps: ParticleSet, wanted):

@@ -33,7 +33,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..kernels import wendland_c2_f
-from ..neighbours import HALF_PIECES, band_bounds, band_phases, half_stencil
+from ..neighbours import HALF_PIECES, band_phases, half_stencil
 from ..particles import WALL
 from ..shares import LIGHT_SHARE, over_shares, share_kernel
 from .continuity import continuity_pair, density_diffusion_pair
@@ -165,7 +165,7 @@ def momentum_half_cells(
 
 
 def momentum_pass(x, y, u_visc, v_visc, rho, mass, vol, pterm, grad_rho_x, grad_rho_y, visc_corr_x, visc_corr_y,
-                  cell_start, occupied, n_occupied, trims, candidates, pair_sums, ncx, ncy, period_x, period_y,
+                  cell_start, occupied, band_bounds, trims, candidates, pair_sums, ncx, ncy, period_x, period_y,
                   inv_h, alpha, delta_h_c0, hydro_coef_x, hydro_coef_y, nu, accel_x, accel_y, kind,
                   diffuse_with_walls, diffusion_rate, ax, ay):
     """Pass 2: the acceleration without forcing into (ax, ay) and the density diffusion
@@ -173,9 +173,8 @@ def momentum_pass(x, y, u_visc, v_visc, rho, mass, vol, pterm, grad_rho_x, grad_
     phases of momentum_half_cells, each on the run's threads (shares.py)."""
     over_shares(momentum_start, x.shape[0], visc_corr_x, visc_corr_y, nu, accel_x, accel_y, diffusion_rate, ax, ay,
                 min_share=LIGHT_SHARE)
-    bounds = band_bounds(occupied, n_occupied, ncx, ncy)
     for bands in band_phases(ncy, period_y > 0.0):
-        over_shares(momentum_half_cells, bands.shape[0], bands, bounds, x, y, u_visc, v_visc, rho, mass, vol, pterm,
+        over_shares(momentum_half_cells, bands.shape[0], bands, band_bounds, x, y, u_visc, v_visc, rho, mass, vol, pterm,
                     grad_rho_x, grad_rho_y, cell_start, occupied, trims, candidates, pair_sums, ncx, ncy, period_x,
                     period_y, inv_h, alpha, delta_h_c0, hydro_coef_x, hydro_coef_y, nu, kind, diffuse_with_walls,
                     diffusion_rate, ax, ay)
@@ -253,12 +252,11 @@ def continuity_half_cells(k0, k1, share, bands, bounds, x, y, u, v, mass, cell_s
                 m += hi - lo
 
 
-def continuity_pass(x, y, u, v, mass, cell_start, occupied, n_occupied, trims, candidates, pair_sums, ncx, ncy,
+def continuity_pass(x, y, u, v, mass, cell_start, occupied, band_bounds, trims, candidates, pair_sums, ncx, ncy,
                     period_x, period_y, inv_h, alpha, density_rate):
     """Pass 3: adds the continuity term of the velocity (u, v) to ``density_rate`` (which holds
     pass 2's density diffusion in the step), over the phases of continuity_half_cells, each on
     the run's threads (shares.py)."""
-    bounds = band_bounds(occupied, n_occupied, ncx, ncy)
     for bands in band_phases(ncy, period_y > 0.0):
-        over_shares(continuity_half_cells, bands.shape[0], bands, bounds, x, y, u, v, mass, cell_start, occupied,
+        over_shares(continuity_half_cells, bands.shape[0], bands, band_bounds, x, y, u, v, mass, cell_start, occupied,
                     trims, candidates, pair_sums, ncx, ncy, period_x, period_y, inv_h, alpha, density_rate)
