@@ -19,13 +19,19 @@ import numpy as np
 
 from .fields import DEFAULT_MIN_WEIGHT, interpolate
 
-__all__ = ["GHIA_REYNOLDS", "GHIA_TOLERANCE", "ghia_errors", "ghia_dir", "load_ghia", "match_ghia_reynolds"]
+__all__ = ["GHIA_PRIMARY_VORTEX", "GHIA_REYNOLDS", "GHIA_TOLERANCE", "ghia_errors", "ghia_dir", "load_ghia",
+           "match_ghia_reynolds", "primary_vortex"]
 
 #: Reynolds numbers tabulated by Ghia et al. (1982) in this data set.
 GHIA_REYNOLDS = (100, 400, 1000)
 
 #: RMS tolerance on u and v (lid-speed units) used by ``sphdfib post``.
 GHIA_TOLERANCE = {100: 0.02, 400: 0.03, 1000: 0.04}
+
+#: The primary vortex of Ghia et al. (1982), Table III: (x, y) of its centre and the stream
+#: function there (u = d psi / dy, psi = 0 on the walls), in side and lid-speed units.
+GHIA_PRIMARY_VORTEX = {100: (0.6172, 0.7344, -0.103423), 400: (0.5547, 0.6055, -0.113909),
+                       1000: (0.5313, 0.5625, -0.117929)}
 
 U_FILE = "u_vertical_centerline.csv"
 V_FILE = "v_horizontal_centerline.csv"
@@ -134,3 +140,53 @@ def centreline_profiles(points, velocity, mass, density, kind, h: float, *, lid_
     out = interpolate(targets, pts, vel, np.asarray(mass, dtype=float) / side**2, density, h / side,
                       kind=kind, kinds=(0,), min_weight=min_weight)
     return {"y": s, "u": out[:n, 0], "x": s, "v": out[n:, 1]}
+
+
+def primary_vortex(x: np.ndarray, y: np.ndarray, u: np.ndarray, v: np.ndarray, side: float = 1.0,
+                   lid_speed: float = 1.0) -> tuple[float, float, float]:
+    """Centre (x, y) and stream function of the primary vortex of a cavity [0, side]^2 from its
+    gridded velocity (u, v of shape (ny, nx) on the uniform cell-centred axes x, y, as
+    fields.interpolate_to_grid gives), in side and lid-speed units, as Ghia et al. (1982)
+    tabulate it (GHIA_PRIMARY_VORTEX).
+
+    The stream function solves lap psi = -omega with psi = 0 on the walls (5-point Laplacian, the
+    walls half a cell beyond the outer rows; omega from fields.vorticity, NaN cells as zero), so
+    that u = d psi/dy, v = -d psi/dx; its minimum is the centre of the primary vortex for a lid
+    moving in +x. Why not psi = int u dy: the interpolated SPH velocity is not exactly
+    solenoidal (at Re = 1000, dx = 1/100, its divergence is 7 % of its vorticity, RMS), and that
+    integral moved the centre 0.05 off the velocity's own stagnation point, while the Poisson
+    solution keeps only the rotational part. The centre is refined by the vertex of the parabola
+    through the smallest grid value and its neighbours in x and in y."""
+    from scipy.sparse import diags, identity, kron
+    from scipy.sparse.linalg import spsolve
+
+    from .fields import vorticity
+
+    xs = np.asarray(x, dtype=float) / side
+    ys = np.asarray(y, dtype=float) / side
+    omega = np.nan_to_num(vorticity(xs, ys, np.asarray(u, dtype=float) / lid_speed,
+                                    np.asarray(v, dtype=float) / lid_speed))
+
+    def second_difference(n, step):
+        main = np.full(n, -2.0)
+        main[[0, -1]] = -3.0  # psi = 0 half a cell beyond: the ghost value is minus the first
+        return diags([np.ones(n - 1), main, np.ones(n - 1)], [-1, 0, 1]) / step**2
+
+    nx, ny = xs.size, ys.size
+    lap = kron(identity(ny), second_difference(nx, xs[1] - xs[0])) + kron(second_difference(ny, ys[1] - ys[0]),
+                                                                           identity(nx))
+    psi = spsolve(lap.tocsc(), -omega.ravel()).reshape(ny, nx)
+    j, i = np.unravel_index(int(np.argmin(psi)), psi.shape)
+
+    def vertex(axis, k, values):
+        if 0 < k < axis.size - 1:
+            lo, mid, hi = values
+            curv = lo - 2.0 * mid + hi
+            if curv > 0.0:
+                offset = 0.5 * (lo - hi) / curv
+                return axis[k] + offset * (axis[k + 1] - axis[k]), mid - 0.125 * (hi - lo) ** 2 / curv
+        return axis[k], psi[j, i]
+
+    xc, psi_x = vertex(xs, i, psi[j, i - 1:i + 2])
+    yc, psi_y = vertex(ys, j, psi[j - 1:j + 2, i])
+    return float(xc), float(yc), float(min(psi_x, psi_y))

@@ -62,7 +62,8 @@ from ..analytic import (couette_startup, hydrostatic_pressure, poiseuille_startu
 from ..io import atomic_write_text
 from ..rundir import open_run
 from . import plots
-from .cavity import GHIA_TOLERANCE, centreline_profiles, ghia_errors, load_ghia, match_ghia_reynolds
+from .cavity import (GHIA_PRIMARY_VORTEX, GHIA_TOLERANCE, centreline_profiles, ghia_errors, load_ghia,
+                     match_ghia_reynolds, primary_vortex)
 from .fields import interpolate_to_grid, vorticity
 
 log = logging.getLogger("sphdfib")
@@ -283,6 +284,15 @@ def _validate_ghia(ctx: _Context) -> None:
         }
         if ctx.ts is not None and ctx.ts["t"].size > 2:
             ctx.details["ghia1982"]["kinetic_energy_change_last_10pct"] = _late_change(ctx.ts, "kinetic_energy")
+        # the primary vortex, from the velocity on a grid of the particle spacing (reported beside
+        # Ghia's Table III; the RMS metrics above are what is judged)
+        gx, gy, gvel = interpolate_to_grid(pts, vel, data["mass"], data["density"], case.h, (0.0, side, 0.0, side),
+                                           spacing=case.dx, kind=data["kind"], kinds=(0,))
+        xc, yc, psi = primary_vortex(gx, gy, gvel[..., 0], gvel[..., 1], side=side, lid_speed=lid)
+        gxc, gyc, gpsi = GHIA_PRIMARY_VORTEX[re_tab]
+        ctx.details["ghia1982"]["primary_vortex"] = {
+            "x": xc, "y": yc, "psi": psi, "ghia_x": gxc, "ghia_y": gyc, "ghia_psi": gpsi,
+            "distance": math.hypot(xc - gxc, yc - gyc), "psi_error": psi / gpsi - 1.0}
     ctx.figure("cavity_centrelines.png", plots.plot_cavity_centrelines, profile, case_name=case.case.name, t=t,
                ghia=ghia, re=re)
 
