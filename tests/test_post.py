@@ -211,6 +211,10 @@ def test_post_process_ghia_run(tmp_path):
         assert m["tolerance"] == 0.02 and m["pass"] and m["value"] < 0.015
     assert s["passed"] is True and s["snapshots"] == 2
     assert s["details"]["ghia1982"]["n_u"] == 15
+    vortex = s["details"]["ghia1982"]["primary_vortex"]  # reported beside Ghia's Table III
+    assert set(vortex) == {"x", "y", "psi", "ghia_x", "ghia_y", "ghia_psi", "distance", "psi_error"}
+    assert 0.0 < vortex["x"] < 1.0 and 0.0 < vortex["y"] < 1.0 and vortex["psi"] < 0.0
+    assert (vortex["ghia_x"], vortex["ghia_y"]) == (0.6172, 0.7344)
     for name in ("timeseries", "particles", "streamlines", "cavity_centrelines"):
         png = run / "figures" / f"{name}.png"
         assert f"figures/{name}.png" in s["figures"] and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -286,13 +286,17 @@ def _validate_ghia(ctx: _Context) -> None:
             ctx.details["ghia1982"]["kinetic_energy_change_last_10pct"] = _late_change(ctx.ts, "kinetic_energy")
         # the primary vortex, from the velocity on a grid of the particle spacing (reported beside
         # Ghia's Table III; the RMS metrics above are what is judged)
-        gx, gy, gvel = interpolate_to_grid(pts, vel, data["mass"], data["density"], case.h, (0.0, side, 0.0, side),
-                                           spacing=case.dx, kind=data["kind"], kinds=(0,))
-        xc, yc, psi = primary_vortex(gx, gy, gvel[..., 0], gvel[..., 1], side=side, lid_speed=lid)
-        gxc, gyc, gpsi = GHIA_PRIMARY_VORTEX[re_tab]
-        ctx.details["ghia1982"]["primary_vortex"] = {
-            "x": xc, "y": yc, "psi": psi, "ghia_x": gxc, "ghia_y": gyc, "ghia_psi": gpsi,
-            "distance": math.hypot(xc - gxc, yc - gyc), "psi_error": psi / gpsi - 1.0}
+        try:
+            gx, gy, gvel = interpolate_to_grid(pts, vel, data["mass"], data["density"], case.h,
+                                               (0.0, side, 0.0, side), spacing=case.dx, kind=data["kind"], kinds=(0,))
+            xc, yc, psi = primary_vortex(gx, gy, gvel[..., 0], gvel[..., 1], side=side, lid_speed=lid)
+        except Exception as exc:  # a report without the vortex rather than no report
+            ctx.notes.append(f"ghia1982: primary vortex not found ({type(exc).__name__}: {exc})")
+        else:
+            gxc, gyc, gpsi = GHIA_PRIMARY_VORTEX[re_tab]
+            ctx.details["ghia1982"]["primary_vortex"] = {
+                "x": xc, "y": yc, "psi": psi, "ghia_x": gxc, "ghia_y": gyc, "ghia_psi": gpsi,
+                "distance": math.hypot(xc - gxc, yc - gyc), "psi_error": psi / gpsi - 1.0}
     ctx.figure("cavity_centrelines.png", plots.plot_cavity_centrelines, profile, case_name=case.case.name, t=t,
                ghia=ghia, re=re)
 
