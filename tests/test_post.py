@@ -220,6 +220,32 @@ def test_post_process_ghia_run(tmp_path):
         assert f"figures/{name}.png" in s["figures"] and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_post_process_ghia_run_with_the_lid_in_minus_x_is_compared_mirrored(tmp_path):
+    """A lid moving in -x over the mirror image of the +x flow gives the same RMS errors and the
+    same primary vortex, in the mirrored frame (the vortex from the mirrored gridded velocity)."""
+    results = []
+    for sign in (1.0, -1.0):
+        case = case_of("ghia1982", fluid={"reynolds": 100.0}, numerics={"spacing": 0.02},
+                       walls={"bottom": {}, "left": {}, "right": {}, "top": {"velocity": [sign, 0.0]}})
+        pts, kind = particles(case)
+        assert np.allclose(np.sort(pts[:, 0]), np.sort(1.0 - pts[:, 0]))  # a lattice symmetric in x
+        vel = np.zeros((len(pts), 2))
+        fluid = kind == 0
+        seen = pts[fluid] if sign > 0 else np.column_stack([1.0 - pts[fluid, 0], pts[fluid, 1]])
+        vel[fluid] = ghia_field(100, seen) * np.array([sign, 1.0])
+        vel[pts[:, 1] > 1.0, 0] = sign
+        snaps = [(0.0, pts, np.zeros_like(vel), np.zeros(len(pts)), kind),
+                 (1.0, pts, vel, np.zeros(len(pts)), kind)]
+        run = write_run(tmp_path / f"cavity{sign:+.0f}", case, snaps, rows_from([0.0, 0.5, 1.0], [0.0, 0.9, 1.0]))
+        results.append(post_process(run, figures=False))
+    plus, minus = results
+    for name in ("u_rms", "v_rms"):
+        assert minus["validation"][name]["value"] == pytest.approx(plus["validation"][name]["value"], abs=1e-12)
+    vp, vm = plus["details"]["ghia1982"]["primary_vortex"], minus["details"]["ghia1982"]["primary_vortex"]
+    for key in ("x", "y", "psi"):
+        assert vm[key] == pytest.approx(vp[key], abs=1e-9)
+
+
 def test_post_process_poiseuille_run(tmp_path):
     case = case_of("poiseuille", domain={"length": 0.5, "height": 1.0, "periodic_x": True},
                    walls={"bottom": {}, "top": {}}, fluid={"reynolds": 10.0, "body_force": [0.8, 0.0]},

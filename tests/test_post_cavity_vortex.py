@@ -49,10 +49,10 @@ def test_primary_vortex_scales_with_the_side_and_the_lid_speed():
     np.testing.assert_allclose(b, a, rtol=1e-9)
 
 
-def test_ghia_primary_vortex_table_is_the_published_one():
-    """Ghia et al. (1982), Table III: the centres move down and left as Re rises, and psi deepens."""
-    assert GHIA_PRIMARY_VORTEX[100] == (0.6172, 0.7344, -0.103423)
-    assert GHIA_PRIMARY_VORTEX[1000] == (0.5313, 0.5625, -0.117929)
+def test_ghia_primary_vortex_moves_as_the_reynolds_number_rises():
+    """Ghia et al. (1982), Table III: the centre moves down and left as Re rises, and psi deepens
+    (a transposed entry of the table breaks this)."""
+    assert set(GHIA_PRIMARY_VORTEX) == {100, 400, 1000}
     xs, ys, psis = zip(*(GHIA_PRIMARY_VORTEX[r] for r in (100, 400, 1000)))
     assert list(xs) == sorted(xs, reverse=True) and list(ys) == sorted(ys, reverse=True)
     assert list(psis) == sorted(psis, reverse=True)

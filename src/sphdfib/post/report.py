@@ -143,6 +143,7 @@ class _Context:
         self.ts: dict[str, np.ndarray] | None = None
         self.times: np.ndarray = np.zeros(0)
         self._snapshots: dict[int, tuple] = {}
+        self._velocity_grids: dict[int, tuple] = {}
         self.spectra: dict[str, dict] = {}  # label -> amplitude_spectrum, for spectra.png
         self.gauge_series: dict[str, np.ndarray] | None = None
 
@@ -152,6 +153,18 @@ class _Context:
             t, pts, data = self.run.snapshot(i)
             self._snapshots[i] = (float(t), np.asarray(pts, dtype=float), data)
         return self._snapshots[i]
+
+    def velocity_grid(self, index: int = -1):
+        """(x, y, velocity) of snapshot ``index`` on a grid of the particle spacing over the fluid
+        box, Shepard-interpolated from the fluid particles (fields.interpolate_to_grid): made
+        once, for the streamlines and for the validators that need it."""
+        i = int(index) % len(self.times) if len(self.times) else int(index)
+        if i not in self._velocity_grids:
+            _, pts, data = self.snapshot(i)
+            self._velocity_grids[i] = interpolate_to_grid(
+                pts, _vel(data), data["mass"], data["density"], self.case.h, _fluid_bounds(self.case),
+                spacing=self.case.dx, kind=data["kind"], kinds=(0,), period=_period(self.case))
+        return self._velocity_grids[i]
 
     def figure(self, name: str, func, *args, **kwargs) -> None:
         if not self.make_figures:
@@ -226,10 +239,8 @@ def _general_figures(ctx: _Context) -> None:
                dx=case.dx, reference_velocity=uref)
     if case.case.reference == "hydrostatic":
         return  # a fluid at rest: streamlines of the residual noise say nothing
-    bounds = _fluid_bounds(case)
     try:
-        x, y, vel = interpolate_to_grid(pts, _vel(data), data["mass"], data["density"], case.h, bounds,
-                                        spacing=case.dx, kind=data["kind"], kinds=(0,), period=_period(case))
+        x, y, vel = ctx.velocity_grid(-1)
     except Exception as exc:
         ctx.notes.append(f"gridded velocity failed ({type(exc).__name__}: {exc}); streamlines skipped")
         return
@@ -257,7 +268,8 @@ def _validate_ghia(ctx: _Context) -> None:
     re_tab = match_ghia_reynolds(re)
     t, pts, data = ctx.snapshot(-1)
     vel = _vel(data)
-    if lid < 0.0:  # mirror x -> side - x so that the lid moves in +x, as in Ghia et al.
+    mirrored = lid < 0.0
+    if mirrored:  # mirror x -> side - x so that the lid moves in +x, as in Ghia et al.
         ctx.notes.append("ghia1982: the lid moves in -x; compared in the mirrored frame x -> side - x")
         pts = np.column_stack([side - pts[:, 0], pts[:, 1]])
         vel = np.column_stack([-vel[:, 0], vel[:, 1]])
@@ -287,9 +299,11 @@ def _validate_ghia(ctx: _Context) -> None:
         # the primary vortex, from the velocity on a grid of the particle spacing (reported beside
         # Ghia's Table III; the RMS metrics above are what is judged)
         try:
-            gx, gy, gvel = interpolate_to_grid(pts, vel, data["mass"], data["density"], case.h,
-                                               (0.0, side, 0.0, side), spacing=case.dx, kind=data["kind"], kinds=(0,))
-            xc, yc, psi = primary_vortex(gx, gy, gvel[..., 0], gvel[..., 1], side=side, lid_speed=lid)
+            gx, gy, gvel = ctx.velocity_grid(-1)  # the streamlines' grid, in the run's frame
+            gu, gv = gvel[..., 0], gvel[..., 1]
+            if mirrored:  # the cell-centred axis is symmetric: the mirror reverses the columns
+                gu, gv = -gu[:, ::-1], gv[:, ::-1]
+            xc, yc, psi = primary_vortex(gx, gy, gu, gv, side=side, lid_speed=lid)
         except Exception as exc:  # a report without the vortex rather than no report
             ctx.notes.append(f"ghia1982: primary vortex not found ({type(exc).__name__}: {exc})")
         else:
