@@ -6,6 +6,7 @@ and times each against the pass as it is, alternating, after checking its output
     python benchmarks/experiments/pass1_variants.py breakdown          # the pass with parts removed
     python benchmarks/experiments/pass1_variants.py split --hdx 2      # the pair loop in two loops
     python benchmarks/experiments/pass1_variants.py float32            # the pair loop in float32
+    python benchmarks/experiments/pass1_variants.py lean --hdx 2       # without the surface count, and leaner
 
 The fourth variant, pass 1 over half the pairs, changes four modules; it is kept as a patch on
 main at 1becc98. From a worktree with the patch applied:
@@ -96,6 +97,80 @@ SPLIT_CALL = """                mxx, mxy, myy, drx, dry, sx, sy = sums_a(xi, yi,
                 gxx, gxy, gyx, gyy, cx, cy, near = sums_b(xi, yi, u_visc[i], v_visc[i], m, bx, by, bu, bv, bvol,
                                                           bsurf, inv_h, alpha, inv_w_dx, support)
                 sums = (mxx, mxy, myy, drx, dry, gxx, gxy, gyx, gyy, sx, sy, cx, cy, near)"""
+
+# without the count of surface particles (13 sums): exact where the previous step flagged none, as
+# in a closed tank or a periodic box; "lean" also takes rho_i, u_i and v_i out of the pair loop
+# (sum_j a_j g_j - a_i S, which is no longer exactly zero for a uniform field) and shares
+# (1 - q/2) between F and W
+LEAN_SUMS = '''
+@njit(cache=True, inline="always")
+def sums_nonear(xi, yi, ui, vi, rhoi, m, bx, by, bu, bv, brho, bvol, inv_h, alpha, inv_w_dx):
+    mxx = 0.0; mxy = 0.0; myy = 0.0; drx = 0.0; dry = 0.0; gxx = 0.0; gxy = 0.0; gyx = 0.0; gyy = 0.0
+    sx = 0.0; sy = 0.0; cx = 0.0; cy = 0.0
+    for q in range(m):
+        dx = xi - bx[q]
+        dy = yi - by[q]
+        rr = np.sqrt(dx * dx + dy * dy)
+        fv = wendland_c2_f(rr, inv_h, alpha) * bvol[q]
+        gwx = fv * dx
+        gwy = fv * dy
+        mxx -= gwx * dx
+        mxy -= gwx * dy
+        myy -= gwy * dy
+        drho = brho[q] - rhoi
+        drx += drho * gwx
+        dry += drho * gwy
+        du = bu[q] - ui
+        dv = bv[q] - vi
+        gxx += du * gwx
+        gxy += du * gwy
+        gyx += dv * gwx
+        gyy += dv * gwy
+        sx += gwx
+        sy += gwy
+        tx, ty = shifting_tensile_pair(rr, gwx, gwy, inv_h, alpha, inv_w_dx)
+        cx += tx
+        cy += ty
+    return mxx, mxy, myy, drx, dry, gxx, gxy, gyx, gyy, sx, sy, cx, cy, 0.0
+
+
+@njit(cache=True, inline="always")
+def sums_lean(xi, yi, ui, vi, rhoi, m, bx, by, bu, bv, brho, bvol, inv_h, c_f, c_w):
+    mxx = 0.0; mxy = 0.0; myy = 0.0; drx = 0.0; dry = 0.0; gxx = 0.0; gxy = 0.0; gyx = 0.0; gyy = 0.0
+    sx = 0.0; sy = 0.0; cx = 0.0; cy = 0.0
+    for q in range(m):
+        dx = xi - bx[q]
+        dy = yi - by[q]
+        qq = np.sqrt(dx * dx + dy * dy) * inv_h
+        t = max(0.0, 1.0 - 0.5 * qq)
+        t3 = t * t * t
+        fv = c_f * t3 * bvol[q]
+        gwx = fv * dx
+        gwy = fv * dy
+        mxx -= gwx * dx
+        mxy -= gwx * dy
+        myy -= gwy * dy
+        drx += brho[q] * gwx
+        dry += brho[q] * gwy
+        gxx += bu[q] * gwx
+        gxy += bu[q] * gwy
+        gyx += bv[q] * gwx
+        gyy += bv[q] * gwy
+        sx += gwx
+        sy += gwy
+        wr = c_w * t3 * t * (2.0 * qq + 1.0)
+        wr2 = wr * wr
+        tens = wr2 * wr2
+        cx += tens * gwx
+        cy += tens * gwy
+    return (mxx, mxy, myy, drx - rhoi * sx, dry - rhoi * sy, gxx - ui * sx, gxy - ui * sy, gyx - vi * sx,
+            gyy - vi * sy, sx, sy, SHIFT_R * cx, SHIFT_R * cy, 0.0)
+'''
+NONEAR_CALL = """                sums = sums_nonear(xi, yi, u_visc[i], v_visc[i], rhoi, m, bx, by, bu, bv, brho, bvol, inv_h, alpha,
+                                   inv_w_dx)"""
+LEAN_CALL = """                sums = sums_lean(xi, yi, u_visc[i], v_visc[i], rhoi, m, bx, by, bu, bv, brho, bvol, inv_h,
+                                 -5.0 * alpha * inv_h * inv_h, alpha * inv_w_dx)"""
+SURF_COPY = "            if shifting:\n                for j in range(lo, hi):\n                    bsurf[off + j] = surface[j]\n"
 # float32: the candidates relative to the cell's first particle, rho - 1, in a float32 buffer
 F32_SUMS = '''
 F0 = np.float32(0.0)
@@ -179,6 +254,11 @@ def variant_source(name: str) -> str:
         src = "@share_kernel(fastmath=True)\n" + src
     elif name == "split":
         src = SPLIT_SUMS + "\n\n" + src.replace(SHIFTING_CALL, SPLIT_CALL)
+    elif name in ("nonear", "lean"):
+        if SURF_COPY not in src:
+            sys.exit("renormalisation_cells no longer copies the surface flags as the variants expect")
+        call = NONEAR_CALL if name == "nonear" else LEAN_CALL
+        src = LEAN_SUMS + "\n\n" + src.replace(SHIFTING_CALL, call).replace(SURF_COPY, "")
     elif name == "float32":
         src = src.replace(F32_COPY, F32_COPY_NEW).replace(SHIFTING_CALL, F32_CALL)
         src = src.replace("        m = 0\n", "        x0 = x[cell_start[c]]\n        y0 = y[cell_start[c]]\n        m = 0\n", 1)
@@ -195,7 +275,7 @@ def load_variant(name: str, folder: Path):
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("variant", choices=["breakdown", "split", "float32", "half"])
+    ap.add_argument("variant", choices=["breakdown", "split", "float32", "half", "lean"])
     ap.add_argument("--n-side", type=int, default=316)
     ap.add_argument("--hdx", type=float, default=1.5)
     ap.add_argument("--rounds", type=int, default=11)
@@ -222,6 +302,9 @@ def main() -> None:
         if args.variant == "breakdown":
             check = False  # the parts removed make the outputs meaningless
             for name in ("nopairs", "nocuts", "nocopy"):
+                calls[name] = gather_call(load_variant(name, folder), ps.candidates)
+        elif args.variant == "lean":
+            for name in ("nonear", "lean"):
                 calls[name] = gather_call(load_variant(name, folder), ps.candidates)
         elif args.variant == "half":
             if not hasattr(renormalise, "renormalisation_half_pass"):
