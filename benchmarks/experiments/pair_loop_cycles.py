@@ -49,55 +49,6 @@ def clock_chain(n, a, b):
     return x
 
 
-@share_kernel(fastmath=True)
-def loop_shifting(reps, jitter, ms, bx, by, bu, bv, brho, bvol, bsurf, inv_h, alpha, inv_w_dx, support, out):
-    acc = 0.0
-    for k in range(reps):
-        e = jitter[k & 1023]
-        m = ms[k & 1023]
-        s = renormalisation_pair_sums(e, -e, 0.1 + e, 0.2, 1.0 + e, m, bx, by, bu, bv, brho, bvol, bsurf,
-                                      inv_h, alpha, inv_w_dx, support, True)
-        acc += s[0] + s[1] + s[2] + s[3] + s[4] + s[5] + s[6] + s[7] + s[8] + s[9] + s[10] + s[11] + s[12] + s[13]
-    out[0] = acc
-
-
-@share_kernel(fastmath=True)
-def loop_plain(reps, jitter, ms, bx, by, bu, bv, brho, bvol, bsurf, inv_h, alpha, inv_w_dx, support, out):
-    acc = 0.0
-    for k in range(reps):
-        e = jitter[k & 1023]
-        m = ms[k & 1023]
-        s = renormalisation_pair_sums(e, -e, 0.1 + e, 0.2, 1.0 + e, m, bx, by, bu, bv, brho, bvol, bsurf,
-                                      inv_h, alpha, inv_w_dx, support, False)
-        acc += s[0] + s[1] + s[2] + s[3] + s[4] + s[5] + s[6] + s[7] + s[8] + s[9] + s[10]
-    out[0] = acc
-
-
-@share_kernel(fastmath=True)
-def loop_seven(reps, jitter, ms, bx, by, bu, bv, brho, bvol, bsurf, inv_h, alpha, inv_w_dx, support, out):
-    acc = 0.0
-    for k in range(reps):
-        e = jitter[k & 1023]
-        m = ms[k & 1023]
-        s = sums_a(e, -e, 1.0 + e, m, bx, by, brho, bvol, inv_h, alpha)
-        acc += s[0] + s[1] + s[2] + s[3] + s[4] + s[5] + s[6]
-    out[0] = acc
-
-
-@share_kernel(fastmath=True)
-def loop_float32(reps, jitter, ms, bx, by, bu, bv, brho, bvol, bsurf, inv_h, alpha, inv_w_dx, support, out):
-    acc = 0.0
-    c_f = np.float32(-5.0 * alpha * inv_h * inv_h)
-    c_w = np.float32(alpha * inv_w_dx)
-    for k in range(reps):
-        e = np.float32(jitter[k & 1023])
-        m = ms[k & 1023]
-        s = sums_f32(e, -e, np.float32(0.1) + e, np.float32(0.2), e, m, bx, by, bu, bv, brho, bvol, bsurf,
-                     np.float32(inv_h), c_f, c_w, np.float32(support))
-        acc += s[0] + s[1] + s[2] + s[3] + s[4] + s[5] + s[6] + s[7] + s[8] + s[9] + s[10] + s[11] + s[12] + s[13]
-    out[0] = acc
-
-
 @njit(cache=False, inline="always")
 def sums_two_phase(xi, yi, ui, vi, rhoi, m, bx, by, bu, bv, brho, bvol, bsurf, inv_h, alpha, inv_w_dx, support,
                    bf, bt, kernel_first):
@@ -153,48 +104,18 @@ def sums_two_phase(xi, yi, ui, vi, rhoi, m, bx, by, bu, bv, brho, bvol, bsurf, i
     return mxx, mxy, myy, drx, dry, gxx, gxy, gyx, gyy, sx, sy, cx, cy, near
 
 
-@share_kernel(fastmath=True)
-def loop_r_first(reps, jitter, ms, bx, by, bu, bv, brho, bvol, bsurf, inv_h, alpha, inv_w_dx, support, out):
-    acc = 0.0
-    bf = np.empty(ms.max())
-    bt = np.empty(ms.max())
-    for k in range(reps):
-        e = jitter[k & 1023]
-        m = ms[k & 1023]
-        s = sums_two_phase(e, -e, 0.1 + e, 0.2, 1.0 + e, m, bx, by, bu, bv, brho, bvol, bsurf, inv_h, alpha,
-                           inv_w_dx, support, bf, bt, False)
-        acc += s[0] + s[1] + s[2] + s[3] + s[4] + s[5] + s[6] + s[7] + s[8] + s[9] + s[10] + s[11] + s[12] + s[13]
-    out[0] = acc
-
-
-@share_kernel(fastmath=True)
-def loop_kernel_first(reps, jitter, ms, bx, by, bu, bv, brho, bvol, bsurf, inv_h, alpha, inv_w_dx, support, out):
-    acc = 0.0
-    bf = np.empty(ms.max())
-    bt = np.empty(ms.max())
-    for k in range(reps):
-        e = jitter[k & 1023]
-        m = ms[k & 1023]
-        s = sums_two_phase(e, -e, 0.1 + e, 0.2, 1.0 + e, m, bx, by, bu, bv, brho, bvol, bsurf, inv_h, alpha,
-                           inv_w_dx, support, bf, bt, True)
-        acc += s[0] + s[1] + s[2] + s[3] + s[4] + s[5] + s[6] + s[7] + s[8] + s[9] + s[10] + s[11] + s[12] + s[13]
-    out[0] = acc
-
-
 @njit(cache=False, inline="always")
 def sums_sqrt_mode(xi, yi, ui, vi, rhoi, m, bx, by, bu, bv, brho, bvol, bsurf, inv_h, alpha, inv_w_dx, support, mode):
-    """renormalisation_pair_sums (shifting on) with r taken three ways: ``mode`` 0 the float64
-    square root (as pass 1), 1 none (r = r^2: wrong sums, the cost of the square root), 2 the
-    float32 square root of r^2, widened (r to 1e-7)."""
+    """renormalisation_pair_sums (shifting on) with r taken otherwise: ``mode`` 1 not at all
+    (r = r^2: wrong sums, the cost of the square root), 2 the float32 square root of r^2,
+    widened (r to 1e-7)."""
     mxx = 0.0; mxy = 0.0; myy = 0.0; drx = 0.0; dry = 0.0; gxx = 0.0; gxy = 0.0; gyx = 0.0; gyy = 0.0
     sx = 0.0; sy = 0.0; cx = 0.0; cy = 0.0; near = 0.0
     for q in range(m):
         dx = xi - bx[q]
         dy = yi - by[q]
         r2 = dx * dx + dy * dy
-        if mode == 0:
-            rr = np.sqrt(r2)
-        elif mode == 1:
+        if mode == 1:
             rr = r2
         else:
             rr = np.float64(np.sqrt(np.float32(r2)))
@@ -222,29 +143,40 @@ def sums_sqrt_mode(xi, yi, ui, vi, rhoi, m, bx, by, bu, bv, brho, bvol, bsurf, i
     return mxx, mxy, myy, drx, dry, gxx, gxy, gyx, gyy, sx, sy, cx, cy, near
 
 
-@share_kernel(fastmath=True)
-def loop_no_sqrt(reps, jitter, ms, bx, by, bu, bv, brho, bvol, bsurf, inv_h, alpha, inv_w_dx, support, out):
-    acc = 0.0
-    for k in range(reps):
-        e = jitter[k & 1023]
-        m = ms[k & 1023]
-        s = sums_sqrt_mode(e, -e, 0.1 + e, 0.2, 1.0 + e, m, bx, by, bu, bv, brho, bvol, bsurf, inv_h, alpha,
-                           inv_w_dx, support, 1)
-        acc += s[0] + s[1] + s[2] + s[3] + s[4] + s[5] + s[6] + s[7] + s[8] + s[9] + s[10] + s[11] + s[12] + s[13]
-    out[0] = acc
-
-
-@share_kernel(fastmath=True)
-def loop_sqrt_f32(reps, jitter, ms, bx, by, bu, bv, brho, bvol, bsurf, inv_h, alpha, inv_w_dx, support, out):
-    acc = 0.0
-    for k in range(reps):
-        e = jitter[k & 1023]
-        m = ms[k & 1023]
-        s = sums_sqrt_mode(e, -e, 0.1 + e, 0.2, 1.0 + e, m, bx, by, bu, bv, brho, bvol, bsurf, inv_h, alpha,
-                           inv_w_dx, support, 2)
-        acc += s[0] + s[1] + s[2] + s[3] + s[4] + s[5] + s[6] + s[7] + s[8] + s[9] + s[10] + s[11] + s[12] + s[13]
-    out[0] = acc
 '''
+#: the timed drivers, one per loop: each runs ``reps`` particles over the buffer, m = ms[k & 1023]
+#: candidates each, and keeps every sum alive in ``out``; (name, set-up lines, the call)
+DRIVER = """
+
+@share_kernel(fastmath=True)
+def {name}(reps, jitter, ms, bx, by, bu, bv, brho, bvol, bsurf, inv_h, alpha, inv_w_dx, support, out):
+    acc = 0.0
+{setup}
+    for k in range(reps):
+        e = jitter[k & 1023]
+        m = ms[k & 1023]
+        s = {call}
+        for value in s:
+            acc += value
+    out[0] = acc
+"""
+ARGS = "m, bx, by, bu, bv, brho, bvol, bsurf, inv_h, alpha, inv_w_dx, support"
+I = "e, -e, 0.1 + e, 0.2, 1.0 + e"
+SCRATCH = "    bf = np.empty(ms.max())\n    bt = np.empty(ms.max())"
+F32 = "    c_f = np.float32(-5.0 * alpha * inv_h * inv_h)\n    c_w = np.float32(alpha * inv_w_dx)"
+DRIVER_CALLS = (
+    ("loop_shifting", "", f"renormalisation_pair_sums({I}, {ARGS}, True)"),
+    ("loop_plain", "", f"renormalisation_pair_sums({I}, {ARGS}, False)"),
+    ("loop_seven", "", "sums_a(e, -e, 1.0 + e, m, bx, by, brho, bvol, inv_h, alpha)"),
+    ("loop_float32", F32, "sums_f32(np.float32(e), np.float32(-e), np.float32(0.1 + e), np.float32(0.2), "
+                          "np.float32(e), m, bx, by, bu, bv, brho, bvol, bsurf, np.float32(inv_h), c_f, c_w, "
+                          "np.float32(support))"),
+    ("loop_r_first", SCRATCH, f"sums_two_phase({I}, {ARGS}, bf, bt, False)"),
+    ("loop_kernel_first", SCRATCH, f"sums_two_phase({I}, {ARGS}, bf, bt, True)"),
+    ("loop_no_sqrt", "", f"sums_sqrt_mode({I}, {ARGS}, 1)"),
+    ("loop_sqrt_f32", "", f"sums_sqrt_mode({I}, {ARGS}, 2)"),
+)
+DRIVERS += "".join(DRIVER.format(name=n, setup=setup or "    pass", call=call) for n, setup, call in DRIVER_CALLS)
 #: (name, driver, sums per candidate, lanes per vector iteration, float type)
 LOOPS = (("float64, shifting (14 sums)", "loop_shifting", 14, 4, np.float64),
          ("float64, no shifting (11 sums)", "loop_plain", 11, 4, np.float64),
